@@ -1,0 +1,140 @@
+"""Robot parameters of the three-CKM continuum manipulator, in SI units.
+
+Values from the paper (Actuators 2022, 11, 360) are marked "paper"; values the paper does not give are
+marked "assumed" and were chosen to be plausible for the robot in its figures. Load a variant from YAML
+with :func:`load_robot_params`.
+"""
+
+import dataclasses
+import math
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_typed
+
+
+@dataclasses.dataclass
+class CkmParams:
+    """One continuum kinematic module: 5 plates, 4 universal joints, 3 cables, 3 springs."""
+
+    length: float = 0.170
+    """Backbone arc length l [m] (paper: 170 mm)."""
+
+    cable_offset: float = 0.020
+    """Distance d_C from the plate centre to each cable [m] (assumed)."""
+
+    cable_angles_deg: list[float] = dataclasses.field(default_factory=lambda: [90.0, 210.0, 330.0])
+    """Angular positions of cables L1, L2, L3 on the plate [deg] (paper eq. 7: phi_Ci = beta_i - phi)."""
+
+    spring_angles_deg: list[float] = dataclasses.field(default_factory=lambda: [30.0, 150.0, 270.0])
+    """Angular positions of the compression springs L4, L5, L6 [deg] (assumed: between the cables)."""
+
+    num_plates: int = 5
+    """Plates per module (paper: 5, so 4 universal joints)."""
+
+    plate_radius: float = 0.030
+    """Plate radius [m] (assumed)."""
+
+    plate_thickness: float = 0.004
+    """Plate thickness [m] (assumed)."""
+
+    plate_mass: float = 0.020
+    """Mass of one plate with its joint hardware [kg] (assumed: 3D-printed plate)."""
+
+
+@dataclasses.dataclass
+class LimitParams:
+    """Limits of the arc parameters (paper Table 2) and of the springs (paper section 2.2)."""
+
+    max_bending_deg: float = 90.0
+    """Bending angle theta = kappa * l per module, in [0, max] [deg] (paper Table 2)."""
+
+    spring_travel: float = 0.020
+    """Largest change of a cable or spring length from straight, either way [m] (paper: +/-20 mm)."""
+
+    min_length: float = 0.150
+    """Shortest backbone length in the paper's variable-length form [m] (assumed: l0 - travel)."""
+
+    max_length: float = 0.190
+    """Longest backbone length in the paper's variable-length form [m] (assumed: l0 + travel)."""
+
+
+@dataclasses.dataclass
+class RobotParams:
+    """The manipulator: three CKMs in series with two connectors (paper eq. 12-13)."""
+
+    modules: list[CkmParams] = dataclasses.field(
+        default_factory=lambda: [CkmParams(), CkmParams(), CkmParams()]
+    )
+    connector_lengths: list[float] = dataclasses.field(default_factory=lambda: [0.070, 0.090])
+    """Connector offsets d1 (CKM1 -> CKM2) and d2 (CKM2 -> CKM3) along z [m] (paper)."""
+
+    connector_turns_deg: list[float] = dataclasses.field(default_factory=lambda: [180.0, 180.0])
+    """Turn of each connector about z [deg] (paper eq. 12: 180 degrees)."""
+
+    limits: LimitParams = dataclasses.field(default_factory=LimitParams)
+
+    def __post_init__(self) -> None:
+        validate_robot_params(self)
+
+    @property
+    def num_modules(self) -> int:
+        return len(self.modules)
+
+    @property
+    def lengths(self) -> list[float]:
+        return [m.length for m in self.modules]
+
+    @property
+    def max_bending(self) -> float:
+        """Largest bending angle per module [rad]."""
+        return math.radians(self.limits.max_bending_deg)
+
+
+def validate_robot_params(params: RobotParams) -> None:
+    """Raises ValueError naming the first bad value and its allowed range."""
+    if len(params.modules) < 1:
+        raise ValueError("RobotParams.modules: need at least one module")
+    if len(params.connector_lengths) != len(params.modules) - 1:
+        raise ValueError(
+            f"RobotParams.connector_lengths has {len(params.connector_lengths)} entries; "
+            f"{len(params.modules) - 1} needed for {len(params.modules)} modules"
+        )
+    if len(params.connector_turns_deg) != len(params.connector_lengths):
+        raise ValueError("RobotParams.connector_turns_deg must have one entry per connector")
+    for i, m in enumerate(params.modules):
+        _positive(f"modules[{i}].length", m.length)
+        _positive(f"modules[{i}].cable_offset", m.cable_offset)
+        _positive(f"modules[{i}].plate_radius", m.plate_radius)
+        if m.cable_offset >= m.plate_radius:
+            raise ValueError(
+                f"modules[{i}].cable_offset = {m.cable_offset} m must be less than "
+                f"plate_radius = {m.plate_radius} m"
+            )
+        if len(m.cable_angles_deg) != 3:
+            raise ValueError(f"modules[{i}].cable_angles_deg must have 3 entries")
+        if m.num_plates < 2:
+            raise ValueError(f"modules[{i}].num_plates = {m.num_plates}; allowed: >= 2")
+    for i, d in enumerate(params.connector_lengths):
+        if not math.isfinite(d) or d < 0:
+            raise ValueError(f"connector_lengths[{i}] = {d} m; allowed: finite and >= 0")
+    lim = params.limits
+    if not 0 < lim.max_bending_deg <= 180:
+        raise ValueError(f"limits.max_bending_deg = {lim.max_bending_deg}; allowed: (0, 180]")
+    _positive("limits.spring_travel", lim.spring_travel)
+    if not 0 < lim.min_length < lim.max_length:
+        raise ValueError(
+            f"limits.min_length = {lim.min_length}, max_length = {lim.max_length}; "
+            "allowed: 0 < min_length < max_length"
+        )
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} = {value}; allowed: a finite number > 0")
+
+
+def load_robot_params(path: str | Path) -> RobotParams:
+    """Loads RobotParams from a YAML file; fields left out keep their defaults."""
+    params = yaml_load_typed(schema=RobotParams, filename=str(path))
+    validate_robot_params(params)
+    return params

@@ -1,0 +1,143 @@
+"""The ``ckm`` command line: kinematics queries and the experiments, in SI units.
+
+Every subcommand has ``--help`` and ``--json`` (machine-readable output on stdout); errors go to
+stderr with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+
+import numpy as np
+
+from ckm_drake.arc import UnreachableError
+from ckm_drake.cables import robot_cable_lengths, slider_displacements
+from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics, to_local
+from ckm_drake.limits import validate_config
+from ckm_drake.params import RobotParams, load_robot_params
+from ckm_drake.resolved_rates import inverse_kinematics
+
+
+class CliError(Exception):
+    """A user error: printed to stderr without a traceback."""
+
+
+def _floats(text: str, count: int, name: str) -> np.ndarray:
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError as e:
+        raise CliError(f"{name}: expected {count} comma-separated numbers; got {text!r}") from e
+    if len(values) != count:
+        raise CliError(f"{name}: expected {count} comma-separated numbers; got {len(values)}")
+    return values
+
+
+def _params(args) -> RobotParams:
+    return load_robot_params(args.robot) if args.robot else RobotParams()
+
+
+def _emit(args, payload: dict, text: str) -> None:
+    print(json.dumps(payload) if args.json else text)
+
+
+def cmd_fk(args) -> None:
+    params = _params(args)
+    q = _floats(args.q, 3 * params.num_modules, "--q")
+    validate_config(params, q, Coordinates.ARC)
+    X = forward_kinematics(params, q, Coordinates.ARC)
+    p, R = X[:3, 3], X[:3, :3]
+    text = (
+        "tip position [m]: "
+        + " ".join(f"{v:.6f}" for v in p)
+        + "\nrotation:\n"
+        + "\n".join("  " + " ".join(f"{v:+.6f}" for v in row) for row in R)
+    )
+    _emit(args, {"position": p.tolist(), "rotation": R.tolist()}, text)
+
+
+def cmd_ik(args) -> None:
+    params = _params(args)
+    target = _floats(args.target, 3, "--target")
+    axis = _floats(args.axis, 3, "--axis") if args.axis else None
+    u = inverse_kinematics(params, target, tool_axis_target=axis)
+    q = bending_to_arc_config(params, u)
+    reached = forward_kinematics(params, q, Coordinates.ARC)[:3, 3]
+    rows = "\n".join(
+        f"  CKM{i + 1}: phi = {q[3 * i]:.6f} rad, kappa = {q[3 * i + 1]:.6f} 1/m, l = {q[3 * i + 2]:.4f} m"
+        for i in range(params.num_modules)
+    )
+    text = f"arc parameters:\n{rows}\nreached [m]: " + " ".join(f"{v:.6f}" for v in reached)
+    _emit(args, {"q": q.tolist(), "reached": reached.tolist()}, text)
+
+
+def cmd_cables(args) -> None:
+    params = _params(args)
+    q = _floats(args.q, 3 * params.num_modules, "--q")
+    validate_config(params, q, Coordinates.ARC)
+    lengths = robot_cable_lengths(params, to_local(params, q, Coordinates.ARC))
+    sliders = slider_displacements(params, lengths)
+    text = "cable  length [m]  slider [m]\n" + "\n".join(
+        f"C{i + 1:<5d}{lc:11.6f}{s:+12.6f}" for i, (lc, s) in enumerate(zip(lengths, sliders, strict=True))
+    )
+    _emit(args, {"cable_lengths": lengths.tolist(), "slider_displacements": sliders.tolist()}, text)
+
+
+def cmd_velocity(args) -> None:
+    from diagrams.velocity_report import run_report
+
+    payload, text = run_report(_params(args), out_dir=args.out, dt=args.dt, duration=args.duration)
+    _emit(args, payload, text)
+
+
+def cmd_demo(args) -> None:
+    from diagrams.velocity_report import run_report
+
+    payload, text = run_report(_params(args), out_dir=args.out)
+    _emit(args, payload, text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ckm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, func: Callable, help_text: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+        p.add_argument("--robot", help="robot parameters YAML (default: the paper's robot)")
+        p.set_defaults(func=func)
+        return p
+
+    q_help = "PHI1,KAPPA1,L1,PHI2,KAPPA2,L2,PHI3,KAPPA3,L3 in rad, 1/m, m"
+    add("fk", cmd_fk, "tip pose from the paper's arc parameters (eq. 13)").add_argument(
+        "--q", required=True, help=q_help
+    )
+    p = add("ik", cmd_ik, "arc parameters that reach a tip position (fixed backbone lengths)")
+    p.add_argument("--target", required=True, help="X,Y,Z tip position in m")
+    p.add_argument("--axis", help="optional AX,AY,AZ direction of the tip's z axis")
+    add("cables", cmd_cables, "cable lengths and slider displacements (eq. 6-10)").add_argument(
+        "--q", required=True, help=q_help
+    )
+    p = add("velocity", cmd_velocity, "the paper's velocity-kinematics simulation (section 3.2, Table 3)")
+    p.add_argument("--out", default="out", help="folder for the results (default: out)")
+    p.add_argument("--dt", type=float, default=1e-3, help="integration step in s (default: 0.001)")
+    p.add_argument("--duration", type=float, default=4.0, help="duration in s (default: 4)")
+    p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
+    p.add_argument("--out", default="out", help="folder for the results (default: out)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (CliError, UnreachableError, ValueError) as e:
+        print(f"ckm {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

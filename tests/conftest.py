@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+from hypothesis import settings
+
+from ckm_drake.params import RobotParams
+
+settings.register_profile("ci", max_examples=60, deadline=None)
+settings.load_profile("ci")
+
+
+@pytest.fixture
+def params() -> RobotParams:
+    return RobotParams()
+
+
+def paper_eq11(phi, kappa, length):
+    """The paper's eq. 11 written out entry by entry (independent of the package's formulation)."""
+    c, s = np.cos(phi), np.sin(phi)
+    ck, sk = np.cos(kappa * length), np.sin(kappa * length)
+    return np.array(
+        [
+            [c * c * (ck - 1) + 1, s * c * (ck - 1), c * sk, c * (1 - ck) / kappa],
+            [s * c * (ck - 1), c * c * (1 - ck) + ck, s * sk, s * (1 - ck) / kappa],
+            [-c * sk, -s * sk, ck, sk / kappa],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
+def central_difference(f, x, h=1e-6):
+    x = np.asarray(x, float)
+    cols = []
+    for i in range(len(x)):
+        e = np.zeros_like(x)
+        e[i] = h
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
+    return np.stack(cols, -1)

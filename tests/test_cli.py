@@ -1,0 +1,68 @@
+"""The ckm command line, run as a user would."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ckm_drake.velocity_sim import PAPER_START_Q
+
+
+def ckm(*args):
+    return subprocess.run([sys.executable, "-m", "diagrams.cli", *args], capture_output=True, text=True)
+
+
+def test_fk_json():
+    r = ckm("fk", "--q", ",".join(str(v) for v in PAPER_START_Q), "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    np.testing.assert_allclose(out["position"], [0.2796, -0.1015, 0.5868], atol=1e-4)
+    R = np.array(out["rotation"])
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+
+
+def test_ik_then_fk_round_trip():
+    r = ckm("ik", "--target", "0.1,0.05,0.6", "--json")
+    assert r.returncode == 0, r.stderr
+    q = json.loads(r.stdout)["q"]
+    r2 = ckm("fk", "--q", ",".join(map(str, q)), "--json")
+    np.testing.assert_allclose(json.loads(r2.stdout)["position"], [0.1, 0.05, 0.6], atol=1e-5)
+
+
+def test_cables_json():
+    r = ckm("cables", "--q", ",".join(str(v) for v in PAPER_START_Q), "--json")
+    out = json.loads(r.stdout)
+    assert len(out["cable_lengths"]) == 9
+    np.testing.assert_allclose(np.mean(np.reshape(out["cable_lengths"], (3, 3)), axis=1), 0.17)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["ik", "--target", "1,1,0"], "no configuration inside the limits"),
+        (["fk", "--q", "0,1,2"], "expected 9 comma-separated numbers"),
+        (["fk", "--q", "0,9.3,0.17,0,0,0.17,0,0,0.17"], "bending angle"),
+        (["cables", "--q", "a,b"], "expected 9"),
+    ],
+)
+def test_errors_go_to_stderr_with_nonzero_exit(args, message):
+    r = ckm(*args)
+    assert r.returncode == 2
+    assert message in r.stderr and r.stdout == ""
+
+
+def test_every_subcommand_has_help():
+    for sub in ("fk", "ik", "cables", "velocity", "demo"):
+        r = ckm(sub, "--help")
+        assert r.returncode == 0 and "--json" in r.stdout
+
+
+def test_velocity_writes_files(tmp_path):
+    r = ckm("velocity", "--out", str(tmp_path), "--duration", "0.2", "--dt", "0.004", "--json")
+    assert r.returncode == 0, r.stderr
+    payload = json.loads(r.stdout)
+    assert len(payload["runs"]) == 6
+    for name in ("velocity_kinematics.json", "velocity_kinematics.csv", "velocity_kinematics.png"):
+        assert (tmp_path / name).stat().st_size > 0

@@ -1,0 +1,129 @@
+"""Limits (Table 2, spring travel), resolved rates (eq. 23-24) and whole-robot IK."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ckm_drake.arc import UnreachableError
+from ckm_drake.kinematics import Coordinates, forward_kinematics, tool_jacobian
+from ckm_drake.limits import LimitError, Limits, validate_config
+from ckm_drake.params import RobotParams
+from ckm_drake.resolved_rates import (
+    ResolvedRateConfig,
+    ResolvedRates,
+    Task,
+    damped_pseudoinverse,
+    inverse_kinematics,
+)
+from ckm_drake.velocity_sim import PAPER_START_Q, run_velocity_kinematics
+
+
+def test_bending_over_90_degrees_is_rejected(params):
+    q = np.array([0.0, np.radians(95) / 0.17, 0.17] + [0, 0, 0.17] * 2)
+    with pytest.raises(LimitError, match=r"module 1 bending angle theta = 95.000 deg; allowed: \[0, 90.0\]"):
+        validate_config(params, q)
+
+
+def test_spring_travel_is_rejected(params):
+    # 60 degrees with d_C = 20 mm changes a cable by about 21 mm > 20 mm.
+    q = np.array([np.pi / 2, np.radians(60) / 0.17, 0.17] + [0, 0, 0.17] * 2)
+    with pytest.raises(LimitError, match="cable L1 shortening"):
+        validate_config(params, q)
+
+
+def test_limit_gradients_match_differences(params):
+    lim = Limits(params, Coordinates.ARC)
+    q = PAPER_START_Q + np.array([0.1, 0.2, 0.001, 0.3, 0.1, -0.002, 0.2, 0.3, 0.003])
+    from conftest import central_difference
+
+    np.testing.assert_allclose(lim.gradients(q), central_difference(lim.flat_values, q), atol=1e-7)
+
+
+def test_pseudoinverse_is_eq24_and_a_right_inverse():
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(5, 9))
+    w = rng.uniform(0.5, 2.0, 9)
+    Jp = damped_pseudoinverse(J, w)
+    W_inv = np.diag(1 / w)
+    np.testing.assert_allclose(Jp, W_inv @ J.T @ np.linalg.inv(J @ W_inv @ J.T), atol=1e-12)
+    np.testing.assert_allclose(J @ Jp, np.eye(5), atol=1e-12)
+
+
+@given(st.lists(st.floats(-1, 1), min_size=6, max_size=6))
+def test_null_space_term_does_not_move_the_task(eps):
+    p = RobotParams()
+    rr = ResolvedRates(
+        p, Coordinates.BENDING, ResolvedRateConfig(task=Task.PAPER, weights=[1, 2, 1, 2, 3, 1])
+    )
+    u = np.array([2.0, -1.0, 1.0, 1.5, -0.5, 0.5])
+    _, J = rr.jacobian(u)
+    x_dot = np.array([0.01, -0.02, 0.0, 0.1, 0.0])
+    q1, *_ = rr.rates(J, x_dot)
+    q2, *_ = rr.rates(J, x_dot, secondary=np.array(eps))
+    np.testing.assert_allclose(J @ q1, x_dot, atol=1e-9)
+    np.testing.assert_allclose(J @ q2, x_dot, atol=1e-9)
+
+
+def test_damping_bounds_rates_at_singularity(params):
+    rr = ResolvedRates(params, Coordinates.BENDING, ResolvedRateConfig(task=Task.GEOMETRIC))
+    _, J = rr.jacobian(np.zeros(6))  # straight: no rotation about z, so J is rank 5
+    q_dot, damping, sigma_min = rr.rates(J, np.array([0, 0, 0, 0, 0, 1.0]))
+    assert sigma_min < 1e-12 and damping > 0
+    assert np.all(np.isfinite(q_dot)) and np.linalg.norm(q_dot) < 1e-6
+
+
+def test_step_that_would_leave_limits_slides_along_them(params):
+    rr = ResolvedRates(params, Coordinates.BENDING, ResolvedRateConfig(task=Task.POSITION))
+    kmax = np.radians(45) / 0.17
+    u = np.array([kmax, 0, 0, 0, 0, 0])  # cable travel of module 1 nearly reached (45 deg ~ 15.7 mm)
+    step = rr.step(u, np.array([0.5, 0.0, -0.2]), 0.2)
+    assert rr.limits.is_feasible(step.q_next, tol=1e-12)
+    assert step.saturated
+    assert any("module" in name for name in step.active_limits) or step.scale < 1
+
+
+def test_ik_round_trip(params):
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        u = rng.uniform(-2.5, 2.5, 6)
+        target = forward_kinematics(params, u, Coordinates.BENDING)[:3, 3]
+        u2 = inverse_kinematics(params, target)
+        np.testing.assert_allclose(
+            forward_kinematics(params, u2, Coordinates.BENDING)[:3, 3], target, atol=1e-6
+        )
+        assert Limits(params, Coordinates.BENDING).is_feasible(u2)
+
+
+def test_ik_with_tool_axis(params):
+    u = np.array([1.0, 2.0, -1.0, 0.5, 2.0, -2.0])
+    X = forward_kinematics(params, u, Coordinates.BENDING)
+    u2 = inverse_kinematics(params, X[:3, 3], tool_axis_target=X[:3, 2])
+    X2 = forward_kinematics(params, u2, Coordinates.BENDING)
+    np.testing.assert_allclose(X2[:3, 3], X[:3, 3], atol=1e-6)
+    np.testing.assert_allclose(X2[:3, 2], X[:3, 2], atol=1e-5)
+
+
+def test_ik_unreachable_raises(params):
+    with pytest.raises(UnreachableError, match="closest residual"):
+        inverse_kinematics(params, [0.6, 0.6, 0.2], restarts=2, max_iterations=100)
+
+
+def test_velocity_kinematics_tracks_the_paper_y_run(params):
+    run = run_velocity_kinematics(params, "+y", mode="fixed_length", duration=1.0, dt=2e-3)
+    assert np.abs(run.errors).max() < 1e-5  # 20 mm/s along y for 1 s
+    assert run.positions[-1, 1] - run.positions[0, 1] == pytest.approx(0.020, abs=1e-5)
+
+
+def test_paper_form_integrates_open_loop(params):
+    run = run_velocity_kinematics(params, "+y", mode="paper", duration=0.5, dt=2e-3)
+    assert np.abs(run.errors).max() < 1e-4
+
+
+def test_geometric_rates_reproduce_twist(params):
+    rr = ResolvedRates(params, Coordinates.ARC, ResolvedRateConfig(task=Task.GEOMETRIC))
+    q = PAPER_START_Q
+    _, J = tool_jacobian(params, q, Coordinates.ARC)
+    twist = np.array([0.01, 0.0, -0.005, 0.02, -0.01, 0.0])
+    q_dot, *_ = rr.rates(J, twist)
+    np.testing.assert_allclose(J @ q_dot, twist, atol=1e-9)
