@@ -92,6 +92,15 @@ def cmd_velocity(args) -> None:
     _emit(args, payload, text)
 
 
+def cmd_show(args) -> None:
+    from diagrams.show import run_show
+
+    if args.duration is not None and not args.duration > 0:
+        raise CliError(f"--duration = {args.duration}; allowed: > 0 s")
+    result = run_show(_params(args), args.mode, args.duration, args.record, args.port)
+    _emit(args, result, f"showed {args.mode} mode for {result['simulated_s']:.2f} s")
+
+
 def cmd_demo(args) -> None:
     from diagrams.velocity_report import run_report
 
@@ -124,6 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--dt", type=float, default=1e-3, help="integration step in s (default: 0.001)")
     p.add_argument("--duration", type=float, default=4.0, help="duration in s (default: 4)")
+    p = add("show", cmd_show, "the robot in Meshcat (localhost) with sliders for bending or the sliders")
+    p.add_argument("--mode", choices=["kinematic", "tendon"], default="kinematic")
+    p.add_argument("--duration", type=float, help="end after this many simulated seconds")
+    p.add_argument("--record", help="save a self-contained HTML recording here, e.g. out/show.html")
+    p.add_argument("--port", type=int, help="Meshcat port (default: the first free one from 7000)")
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     return parser

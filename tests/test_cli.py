@@ -66,3 +66,20 @@ def test_velocity_writes_files(tmp_path):
     assert len(payload["runs"]) == 6
     for name in ("velocity_kinematics.json", "velocity_kinematics.csv", "velocity_kinematics.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "tendon"])
+def test_show_records_self_contained_html(tmp_path, mode):
+    html = tmp_path / "show.html"
+    r = ckm("show", "--mode", mode, "--duration", "0.2", "--record", str(html), "--json")
+    assert r.returncode == 0, r.stderr
+    assert "http://localhost:" in r.stderr  # bound to localhost, URL printed
+    out = json.loads(r.stdout)
+    np.testing.assert_allclose(out["tip_position"], [0, 0, 0.67], atol=1e-3)
+    text = html.read_text()
+    assert html.stat().st_size > 100_000 and "<html" in text.lower()
+
+
+def test_show_rejects_bad_duration():
+    r = ckm("show", "--duration", "-1")
+    assert r.returncode == 2 and "--duration = -1.0; allowed: > 0 s" in r.stderr
