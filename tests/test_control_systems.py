@@ -1,0 +1,159 @@
+"""The control LeafSystems, driven without a Simulator, then in small closed loops."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from ckm_drake.cables import robot_cable_lengths, slider_displacements
+from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics, to_local
+from ckm_drake.params import RobotParams
+from ckm_drake.resolved_rates import Task
+from ckm_drake.servo import CameraIntrinsics, FeatureMeasurement, Gain, IbvsLaw, ImageToRobotMap
+from ckm_drake.velocity_sim import PAPER_START_Q
+from systems.cable_mapper import CableMapper
+from systems.camera_twist_to_base import CameraTwistToBase
+from systems.eye_to_hand_servo import EyeToHandServo
+from systems.ibvs_servo import IbvsServo
+from systems.velocity_kinematics import VelocityKinematics
+
+ROBOT = RobotParams()
+CAM = CameraIntrinsics()
+
+
+def update(system, context):
+    """One periodic update, applied to the context."""
+    state = system.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+
+
+def test_ibvs_servo_matches_the_law_and_drops_stale_features():
+    law = IbvsLaw(CAM, gain=Gain(1.5, 1.5))
+    servo = IbvsServo(law, num_points=2, period=0.05, max_age=0.1)
+    ctx = servo.CreateDefaultContext()
+    pixels = np.array([[400.0, 300.0], [250.0, 200.0]])
+    desired = np.array([320.0, 240.0, 240.0, 200.0])
+    servo.GetInputPort("features").FixValue(ctx, FeatureMeasurement(pixels, time=0.0, valid=True))
+    servo.GetInputPort("desired_features").FixValue(ctx, desired)
+    servo.GetInputPort("depths").FixValue(ctx, [0.8, 0.9])
+    update(servo, ctx)
+    np.testing.assert_allclose(servo.GetOutputPort("V_C").Eval(ctx), law.twist(pixels, desired, [0.8, 0.9]))
+    assert servo.GetOutputPort("tracking").Eval(ctx)[0] == 1.0
+    ctx.SetTime(0.5)  # the same measurement is now 0.5 s old
+    update(servo, ctx)
+    np.testing.assert_array_equal(servo.GetOutputPort("V_C").Eval(ctx), np.zeros(6))
+    assert servo.GetOutputPort("tracking").Eval(ctx)[0] == 0.0
+    servo.GetInputPort("features").FixValue(ctx, FeatureMeasurement())  # no detection
+    update(servo, ctx)
+    assert servo.GetOutputPort("tracking").Eval(ctx)[0] == 0.0
+
+
+def test_camera_twist_to_base_uses_the_hand_eye_transform():
+    X_TC = RigidTransform([0.0, 0.02, 0.05])
+    sys = CameraTwistToBase(X_TC)
+    ctx = sys.CreateDefaultContext()
+    X_WT = RigidTransform(forward_kinematics(ROBOT, PAPER_START_Q))
+    sys.GetInputPort("X_WT").FixValue(ctx, X_WT)
+    V_C = np.array([0.01, 0.0, 0.02, 0.0, 0.1, 0.0])
+    sys.GetInputPort("V_C").FixValue(ctx, V_C)
+    R = (X_WT @ X_TC).rotation().matrix()
+    np.testing.assert_allclose(
+        sys.GetOutputPort("V_WC").Eval(ctx), np.concatenate([R @ V_C[:3], R @ V_C[3:]])
+    )
+
+
+def test_eye_to_hand_servo_moves_the_dot_towards_the_target():
+    image_map = ImageToRobotMap(R=np.array([[-1e-3, 0.0], [0.0, 1e-3]]), T=np.zeros(2))
+    servo = EyeToHandServo(image_map, Gain(2.0, 2.0), period=0.02)
+    ctx = servo.CreateDefaultContext()
+    servo.GetInputPort("features").FixValue(ctx, FeatureMeasurement(np.array([[330.0, 250.0]]), 0.0, True))
+    servo.GetInputPort("desired_feature").FixValue(ctx, [320.0, 240.0])
+    update(servo, ctx)
+    v = servo.GetOutputPort("V_WE").Eval(ctx)
+    np.testing.assert_allclose(v, [2.0 * 10 * 1e-3, -2.0 * 10 * 1e-3, 0.0])  # R (-lambda e)
+    # the map's inverse sends that velocity back to a pixel velocity that closes the error
+    np.testing.assert_allclose(image_map.pixel_velocity(v[:2]), [-20.0, -20.0])
+
+
+def test_velocity_kinematics_integrates_and_reports():
+    u0 = arc_to_bending_config(ROBOT, PAPER_START_Q)
+    vk = VelocityKinematics(ROBOT, u0, task=Task.POSITION, period=0.01)
+    ctx = vk.CreateDefaultContext()
+    vk.GetInputPort("V_WE").FixValue(ctx, [0.0, 0.02, 0.0])
+    p0 = forward_kinematics(ROBOT, u0, Coordinates.BENDING)[:3, 3]
+    for _ in range(100):
+        update(vk, ctx)
+    u1 = vk.GetOutputPort("configuration").Eval(ctx)
+    p1 = forward_kinematics(ROBOT, u1, Coordinates.BENDING)[:3, 3]
+    np.testing.assert_allclose(p1 - p0, [0.0, 0.02, 0.0], atol=2e-4)  # 1 s at 20 mm/s, open loop Euler
+    arc = vk.GetOutputPort("arc_parameters").Eval(ctx)
+    np.testing.assert_allclose(forward_kinematics(ROBOT, arc)[:3, 3], p1, atol=1e-12)
+    assert vk.GetOutputPort("saturated").Eval(ctx)[0] == 0.0
+
+
+def test_velocity_kinematics_rejects_a_start_outside_the_limits():
+    with pytest.raises(ValueError, match="bending angle"):
+        VelocityKinematics(ROBOT, np.array([9.5, 0, 0, 0, 0, 0]))
+
+
+class _TipPointController(LeafSystem):
+    """V = k (p_target - FK(q)): closes the loop around the velocity kinematics."""
+
+    def __init__(self, target, gain=3.0):
+        super().__init__()
+        self._target, self._gain = np.asarray(target), gain
+        self._arc = self.DeclareVectorInputPort("arc_parameters", 9)
+        self.DeclareVectorOutputPort("V_WE", 3, self._calc)
+
+    def _calc(self, context, output):
+        p = forward_kinematics(ROBOT, self._arc.Eval(context))[:3, 3]
+        output.SetFromVector(self._gain * (self._target - p))
+
+
+@pytest.mark.parametrize("coords", [Coordinates.BENDING, Coordinates.ARC])
+def test_closed_loop_reaches_a_commanded_tip_point(coords):
+    q0 = arc_to_bending_config(ROBOT, PAPER_START_Q) if coords is Coordinates.BENDING else PAPER_START_Q
+    target = forward_kinematics(ROBOT, PAPER_START_Q)[:3, 3] + [0.03, 0.04, -0.01]
+    builder = DiagramBuilder()
+    vk = builder.AddNamedSystem("vk", VelocityKinematics(ROBOT, q0, coords=coords, period=0.01))
+    ctrl = builder.AddNamedSystem("ctrl", _TipPointController(target))
+    builder.Connect(vk.GetOutputPort("arc_parameters"), ctrl.get_input_port())
+    builder.Connect(ctrl.get_output_port(), vk.GetInputPort("V_WE"))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(4.0)
+    arc = vk.GetOutputPort("arc_parameters").Eval(vk.GetMyContextFromRoot(sim.get_context()))
+    np.testing.assert_allclose(forward_kinematics(ROBOT, arc)[:3, 3], target, atol=1e-4)
+
+
+def test_cable_mapper_maps_clamps_and_rate_limits():
+    mapper = CableMapper(ROBOT, period=0.01, travel=0.030, max_rate=0.05)
+    ctx = mapper.CreateDefaultContext()
+    mapper.GetInputPort("arc_parameters").FixValue(ctx, PAPER_START_Q)
+    ideal = slider_displacements(
+        ROBOT, robot_cable_lengths(ROBOT, to_local(ROBOT, PAPER_START_Q, Coordinates.ARC))
+    )
+    update(mapper, ctx)
+    s = mapper.GetOutputPort("slider_setpoints").Eval(ctx)
+    np.testing.assert_allclose(
+        np.abs(s), np.minimum(np.abs(ideal), 0.05 * 0.01)
+    )  # rate limited: 0.5 mm/update
+    for _ in range(30):
+        update(mapper, ctx)
+    np.testing.assert_allclose(mapper.GetOutputPort("slider_setpoints").Eval(ctx), ideal, atol=1e-15)
+    assert not mapper.GetOutputPort("clamped").Eval(ctx).any()
+    # a bend beyond the travel is clamped and flagged
+    big = PAPER_START_Q.copy()
+    big[1] = np.radians(110) / 0.17  # 33 mm of cable change, past the 30 mm travel
+    mapper.GetInputPort("arc_parameters").FixValue(ctx, big)
+    for _ in range(200):
+        update(mapper, ctx)
+    s = mapper.GetOutputPort("slider_setpoints").Eval(ctx)
+    assert np.max(np.abs(s)) == pytest.approx(0.030)
+    assert mapper.GetOutputPort("clamped").Eval(ctx)[:3].any()
+
+
+def test_cable_mapper_bad_arguments():
+    with pytest.raises(ValueError, match="travel = -1"):
+        CableMapper(ROBOT, travel=-1)
