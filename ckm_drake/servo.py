@@ -18,14 +18,18 @@ class ServoError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class CameraIntrinsics:
-    """Pinhole intrinsics [px]. Defaults: a RealSense D435i colour stream at 640 x 480."""
+    """Pinhole intrinsics [px]. Defaults: a RealSense D435i colour stream at 640 x 480.
+
+    Pixel coordinates follow OpenCV: the centre of pixel (row i, column j) is at (x, y) = (j, i), so the
+    image centre of a 640 x 480 image is (319.5, 239.5).
+    """
 
     width: int = 640
     height: int = 480
     fx: float = 615.0
     fy: float = 615.0
-    cx: float = 320.0
-    cy: float = 240.0
+    cx: float = 319.5
+    cy: float = 239.5
 
     def __post_init__(self) -> None:
         for name in ("fx", "fy"):

@@ -1,0 +1,149 @@
+"""Perception benchmark: render time per frame (colour, depth), YOLO latency per backend and input size,
+and the laser-dot detector's time per 640 x 480 frame.
+
+Run: .venv/bin/python bench/perception.py [--onnx MODEL.onnx] [--darknet MODEL.cfg] [--classes NAMES.txt]
+
+No trained YOLO model ships with the project (none can be downloaded here). Without --onnx / --darknet
+the YOLO figures are for stand-in networks of one 1x1 convolution built on the spot: they time the
+runtime's own work (letterbox, inference call, decode, NMS), not a real detector.
+"""
+
+import argparse
+import statistics
+import struct
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from ckm_drake.laser_dot import detect_laser_dot
+from ckm_drake.yolo import YoloModel
+from systems.sim_camera import SimCameraConfig, add_sim_camera
+
+
+def median_ms(f, repeats: int) -> float:
+    f()
+    samples = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        f()
+        samples.append(time.perf_counter() - t)
+    return statistics.median(samples) * 1e3
+
+
+def render_times():
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    plant.RegisterVisualGeometry(
+        plant.world_body(),
+        RigidTransform([0, 0, 0.23]),
+        Box(0.5, 0.4, 0.002),
+        "screen",
+        np.array([0.9, 0.9, 0.9, 1.0]),
+    )
+    plant.RegisterVisualGeometry(
+        plant.world_body(),
+        RigidTransform([0.02, 0.01, 0.2]),
+        Cylinder(0.003, 0.001),
+        "dot",
+        np.array([1.0, 0.1, 0.1, 1.0]),
+    )
+    plant.Finalize()
+    add_sim_camera(builder, plant, scene_graph, SimCameraConfig())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    sensor = diagram.GetSubsystemByName("camera0.sensor")
+    sensor_context = sensor.GetMyContextFromRoot(context)
+
+    def render(port):
+        def f():
+            context.SetTime(context.get_time() + 1e-3)  # a new time: no cached image
+            port.Eval(sensor_context)
+
+        return f
+
+    colour = median_ms(render(sensor.color_image_output_port()), 30)
+    depth = median_ms(render(sensor.depth_image_32F_output_port()), 30)
+    return colour, depth
+
+
+def stand_in_models(folder: Path, size: int):
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    rng = np.random.default_rng(0)
+    W = numpy_helper.from_array(rng.normal(size=(6, 3, 1, 1)).astype(np.float32), "W")
+    shape = numpy_helper.from_array(np.array([1, 6, -1], np.int64), "shape")
+    nodes = [
+        helper.make_node("Conv", ["images", "W"], ["c"]),
+        helper.make_node("Reshape", ["c", "shape"], ["r"]),
+        helper.make_node("Sigmoid", ["r"], ["output0"]),
+    ]
+    graph = helper.make_graph(
+        nodes,
+        "standin",
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, size, size])],
+        [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, 6, size * size])],
+        [W, shape],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    onnx_path = folder / f"standin{size}.onnx"
+    onnx.save(model, onnx_path)
+    cfg = folder / f"standin{size}.cfg"
+    cfg.write_text(
+        f"[net]\nwidth={size}\nheight={size}\nchannels=3\n\n[convolutional]\nfilters=21\nsize=1\nstride=1\n"
+        "pad=0\nactivation=linear\n\n[yolo]\nmask=0,1,2\nanchors=10,14, 23,27, 37,58\nclasses=2\nnum=3\n"
+    )
+    with open(cfg.with_suffix(".weights"), "wb") as f:
+        f.write(struct.pack("<iiiq", 0, 2, 0, 0))
+        f.write(rng.normal(scale=0.1, size=21 + 63).astype(np.float32).tobytes())
+    return onnx_path, cfg
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--onnx")
+    parser.add_argument("--darknet")
+    parser.add_argument("--classes")
+    args = parser.parse_args()
+    colour, depth = render_times()
+    print(f"render, 640 x 480 colour (RenderEngineVtk):   {colour:7.1f} ms median")
+    print(f"render, 640 x 480 depth:                      {depth:7.1f} ms median")
+    frame = np.full((480, 640, 3), 90, np.uint8)
+    ys, xs = np.mgrid[0:480, 0:640]
+    g = np.exp(-((xs - 300.3) ** 2 + (ys - 200.7) ** 2) / 8.0)[..., None]
+    frame = np.clip(frame * (1 - g) + np.array([255, 40, 30]) * g, 0, 255).astype(np.uint8)
+    laser = median_ms(lambda: detect_laser_dot(frame), 50)
+    print(f"laser-dot detector, 640 x 480:                {laser:7.1f} ms median")
+    names = Path(args.classes).read_text().split() if args.classes else ["socket", "plug"]
+    with tempfile.TemporaryDirectory() as tmp:
+        for size in (320, 640):
+            if args.onnx or args.darknet:
+                models = [("onnxruntime", args.onnx, None), ("cv2.dnn", args.darknet, None)]
+                label = "given model"
+            else:
+                onnx_path, cfg = stand_in_models(Path(tmp), size)
+                models = [("onnxruntime", onnx_path, None), ("cv2.dnn", cfg, None)]
+                label = "stand-in network"
+            for backend, path, _ in models:
+                if path is None:
+                    continue
+                try:
+                    model = YoloModel(path, names, input_size=size, score_threshold=0.5)
+                except ValueError as e:
+                    print(f"YOLO {backend} at {size}: skipped ({e})")
+                    continue
+                ms = median_ms(lambda m=model: m.detect(frame), 20)
+                print(f"YOLO {backend:11s} at {size} ({label}):  {ms:7.1f} ms median")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,19 @@
+"""Conversions between Drake's ImageRgba8U and numpy RGB arrays."""
+
+import numpy as np
+from pydrake.systems.sensors import ImageRgba8U
+
+
+def image_to_rgb(image: ImageRgba8U) -> np.ndarray:
+    """(H, W, 3) uint8 copy of an ImageRgba8U."""
+    return np.array(image.data[:, :, :3])
+
+
+def rgb_to_image(rgb: np.ndarray) -> ImageRgba8U:
+    """ImageRgba8U of an (H, W, 3) uint8 array (alpha 255)."""
+    rgb = np.asarray(rgb)
+    h, w = rgb.shape[:2]
+    image = ImageRgba8U(w, h)
+    image.mutable_data[:, :, :3] = rgb[:, :, :3]
+    image.mutable_data[:, :, 3] = 255
+    return image

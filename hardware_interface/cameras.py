@@ -1,0 +1,194 @@
+"""Camera drivers that grab on their own thread and hand out the latest frame with its timestamp.
+
+No pydrake here: the Drake side (``systems/camera_source.py``) polls ``latest()``. Timestamps are
+``time.monotonic()`` seconds at the moment a frame was read.
+"""
+
+import dataclasses
+import threading
+import time
+
+import cv2
+import numpy as np
+
+
+class CameraError(RuntimeError):
+    """A camera that cannot be opened or read."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Frame:
+    rgb: np.ndarray  # (H, W, 3) uint8
+    stamp: float  # time.monotonic() when read [s]
+    sequence: int
+    depth: np.ndarray | None = None  # (H, W) float32 [m], where the camera has one
+
+
+class _GrabberThread:
+    """The shared part: a thread calling ``_read()`` and keeping the newest frame."""
+
+    def __init__(self, name: str):
+        self._name = name
+        self._lock = threading.Lock()
+        self._latest: Frame | None = None
+        self._status = "stopped"
+        self._dropped = 0
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+
+    @property
+    def status(self) -> str:
+        """'ok', 'dropped' (the last read failed; retrying), 'ended' (a file ran out) or 'stopped'."""
+        return self._status
+
+    @property
+    def dropped_frames(self) -> int:
+        return self._dropped
+
+    def latest(self) -> Frame | None:
+        with self._lock:
+            return self._latest
+
+    def _run(self) -> None:
+        sequence = 0
+        while not self._stop.is_set():
+            try:
+                result = self._read()
+            except CameraError:
+                result = None
+            if result is None:
+                if self._status == "ended":
+                    return
+                self._dropped += 1
+                self._status = "dropped"
+                time.sleep(0.01)
+                continue
+            rgb, depth = result
+            sequence += 1
+            with self._lock:
+                self._latest = Frame(rgb, time.monotonic(), sequence, depth)
+            self._status = "ok"
+
+    def _start_thread(self) -> None:
+        self._stop.clear()
+        self._status = "ok"
+        self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self._close()
+        self._status = "stopped"
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+class OpenCvCamera(_GrabberThread):
+    """A camera, video file or stream URL through cv2.VideoCapture.
+
+    A file is played at its own frame rate (as a live camera would deliver it) and its status becomes
+    'ended' at its end. A device that cannot be opened raises CameraError at ``start()``.
+    """
+
+    def __init__(self, source: int | str, *, width: int | None = None, height: int | None = None):
+        super().__init__(f"camera-{source}")
+        self.source = source
+        self._size = (width, height)
+        self._capture = None
+        self._period = 0.0
+        self._is_file = isinstance(source, str) and "://" not in source
+        self._next = 0.0
+
+    def start(self) -> "OpenCvCamera":
+        cap = cv2.VideoCapture(self.source)
+        if not cap.isOpened():
+            raise CameraError(f"cannot open camera source {self.source!r} (no such device, file or stream)")
+        w, h = self._size
+        if w and h:
+            cap.set(cv2.CAP_PROP_FRAME_WIDTH, w)
+            cap.set(cv2.CAP_PROP_FRAME_HEIGHT, h)
+        fps = cap.get(cv2.CAP_PROP_FPS)
+        self._period = 1.0 / fps if self._is_file and fps and fps > 0 else 0.0
+        self._capture = cap
+        self._next = time.monotonic()
+        self._start_thread()
+        return self
+
+    def _read(self):
+        if self._period:
+            delay = self._next - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            self._next += self._period
+        ok, bgr = self._capture.read()
+        if not ok:
+            if self._is_file:
+                self._status = "ended"
+            return None
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None
+
+    def _close(self) -> None:
+        if self._capture is not None:
+            self._capture.release()
+            self._capture = None
+
+
+class RealSenseCamera(_GrabberThread):
+    """An Intel RealSense D435i (colour and aligned depth) through pyrealsense2 (the 'realsense' extra)."""
+
+    def __init__(self, *, width: int = 640, height: int = 480, fps: int = 30, serial: str | None = None):
+        super().__init__("realsense")
+        self._config = (width, height, fps, serial)
+        self._pipeline = None
+        self._align = None
+        self._depth_scale = 0.001
+
+    def start(self) -> "RealSenseCamera":
+        try:
+            import pyrealsense2 as rs
+        except ImportError as e:
+            raise CameraError(
+                "RealSense support needs pyrealsense2: pip install 'ckm-drake[realsense]'"
+            ) from e
+        width, height, fps, serial = self._config
+        config = rs.config()
+        if serial:
+            config.enable_device(serial)
+        config.enable_stream(rs.stream.color, width, height, rs.format.rgb8, fps)
+        config.enable_stream(rs.stream.depth, width, height, rs.format.z16, fps)
+        pipeline = rs.pipeline()
+        try:
+            profile = pipeline.start(config)
+        except RuntimeError as e:
+            raise CameraError(
+                f"cannot start the RealSense camera{f' {serial}' if serial else ''}: {e}"
+            ) from e
+        self._depth_scale = profile.get_device().first_depth_sensor().get_depth_scale()
+        self._align = rs.align(rs.stream.color)
+        self._pipeline = pipeline
+        self._start_thread()
+        return self
+
+    def _read(self):
+        try:
+            frames = self._align.process(self._pipeline.wait_for_frames(1000))
+        except RuntimeError:
+            return None
+        color, depth = frames.get_color_frame(), frames.get_depth_frame()
+        if not color or not depth:
+            return None
+        rgb = np.asanyarray(color.get_data()).copy()
+        z = np.asanyarray(depth.get_data()).astype(np.float32) * self._depth_scale
+        return rgb, z
+
+    def _close(self) -> None:
+        if self._pipeline is not None:
+            self._pipeline.stop()
+            self._pipeline = None

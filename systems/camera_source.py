@@ -1,0 +1,59 @@
+"""A real camera (OpenCV or RealSense driver) as a LeafSystem on the hardware clock."""
+
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from ckm_drake.images import rgb_to_image
+
+
+class CameraSource(LeafSystem):
+    """Polls a camera driver (``hardware_interface.cameras``) and holds its newest frame in state.
+
+    .. pydrake_system::
+
+        name: CameraSource
+        output_ports:
+        - rgb_image
+        - image_time
+        - status
+
+    ``image_time`` [s] is the frame's grab time on the diagram's clock: the driver's monotonic stamp minus
+    the monotonic time at which the diagram's clock read zero (taken at the first update, so run the
+    diagram at real-time rate 1.0). ``status``: 1 while frames keep coming, 0 when none is new for
+    ``max_age`` [s] (a dropped stream: the diagram keeps running and the detectors see stale images).
+    """
+
+    def __init__(self, driver, *, period: float = 1 / 30, max_age: float = 0.5):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"period = {period}; allowed: > 0 s")
+        self._driver = driver
+        self._max_age = max_age
+        self._image = self.DeclareAbstractState(AbstractValue.Make(ImageRgba8U()))
+        self._stamp = self.DeclareDiscreteState([-np.inf])
+        self._status = self.DeclareDiscreteState([0.0])
+        self._clock_zero = self.DeclareDiscreteState([np.nan])
+        self._sequence = self.DeclareDiscreteState([0.0])
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("rgb_image", self._image)
+        self.DeclareStateOutputPort("image_time", self._stamp)
+        self.DeclareStateOutputPort("status", self._status)
+
+    def _update(self, context, state) -> None:
+        now = time.monotonic()
+        zero = context.get_discrete_state(self._clock_zero).get_value()[0]
+        if np.isnan(zero):
+            zero = now - context.get_time()
+            state.get_mutable_discrete_state(self._clock_zero).SetFromVector([zero])
+        frame = self._driver.latest()
+        last_seq = context.get_discrete_state(self._sequence).get_value()[0]
+        fresh = frame is not None and now - frame.stamp <= self._max_age
+        if frame is not None and frame.sequence != last_seq:
+            state.get_mutable_abstract_state(self._image).set_value(rgb_to_image(frame.rgb))
+            state.get_mutable_discrete_state(self._stamp).SetFromVector([frame.stamp - zero])
+            state.get_mutable_discrete_state(self._sequence).SetFromVector([frame.sequence])
+        state.get_mutable_discrete_state(self._status).SetFromVector([1.0 if fresh else 0.0])

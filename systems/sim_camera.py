@@ -1,0 +1,94 @@
+"""The simulated camera: a Drake RgbdSensor rendered by RenderEngineVtk, sampled at the camera's frame rate.
+
+Built by hand rather than with ``ApplyCameraConfig``, which also adds LCM publishers: nothing here talks
+LCM. Drake's camera frame is x right, y down, z forward, the convention of ``ckm_drake.servo``.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.geometry import (
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+)
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+
+from ckm_drake.servo import CameraIntrinsics
+from systems.camera_sampler import CameraSampler
+from systems.image_noise import ImageNoise
+
+RENDERER = "ckm_vtk"
+
+
+@dataclasses.dataclass
+class SimCameraConfig:
+    """A simulated camera: D435i-like colour stream by default."""
+
+    width: int = 640
+    height: int = 480
+    fx: float = 615.0
+    fy: float = 615.0
+    cx: float = 320.0
+    cy: float = 240.0
+    """Principal point in Drake's convention, where pixel (0, 0) spans [0, 1) x [0, 1)."""
+    fps: float = 30.0
+    noise_std: float = 0.0
+    """Gaussian pixel noise [intensity levels]."""
+    seed: int = 0
+    parent_frame: str = "world"
+    """'world' (eye-to-hand) or a plant frame such as 'camera' on the tip (eye-in-hand)."""
+    xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Position of the camera in its parent frame [m]."""
+    rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Roll, pitch, yaw of the camera in its parent frame [deg]."""
+    near: float = 0.02
+    far: float = 5.0
+
+    def intrinsics(self) -> CameraIntrinsics:
+        """The intrinsics in the detectors' convention (OpenCV's: pixel (0, 0) is centred at (0, 0))."""
+        return CameraIntrinsics(self.width, self.height, self.fx, self.fy, self.cx - 0.5, self.cy - 0.5)
+
+    def X_PC(self) -> RigidTransform:
+        return RigidTransform(RollPitchYaw(np.radians(self.rpy_deg)), self.xyz)
+
+
+def add_sim_camera(
+    builder: DiagramBuilder, plant, scene_graph, config: SimCameraConfig, name: str = "camera0"
+):
+    """Adds the camera (and a VTK renderer if the scene graph has none); returns (rgb port, time port)."""
+    if not config.fps > 0:
+        raise ValueError(f"SimCameraConfig.fps = {config.fps}; allowed: > 0")
+    config.intrinsics()  # validates the intrinsics
+    if not scene_graph.HasRenderer(RENDERER):
+        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    info = CameraInfo(config.width, config.height, config.fx, config.fy, config.cx, config.cy)
+    core = RenderCameraCore(RENDERER, info, ClippingRange(config.near, config.far), RigidTransform())
+    parent = (
+        plant.GetFrameByName(config.parent_frame) if config.parent_frame != "world" else plant.world_frame()
+    )
+    body_id = plant.GetBodyFrameIdOrThrow(parent.body().index())
+    X_BC = parent.GetFixedPoseInBodyFrame() @ config.X_PC()
+    sensor = RgbdSensor(
+        body_id,
+        X_BC,
+        ColorRenderCamera(core, False),
+        DepthRenderCamera(core, DepthRange(config.near, config.far)),
+    )
+    sensor = builder.AddNamedSystem(f"{name}.sensor", sensor)
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    sampler = builder.AddNamedSystem(f"{name}.sampler", CameraSampler(1.0 / config.fps))
+    builder.Connect(sensor.color_image_output_port(), sampler.GetInputPort("rgb_image"))
+    rgb, stamp = sampler.GetOutputPort("rgb_image"), sampler.GetOutputPort("image_time")
+    if config.noise_std > 0:
+        noise = builder.AddNamedSystem(f"{name}.noise", ImageNoise(config.noise_std, config.seed))
+        builder.Connect(rgb, noise.GetInputPort("rgb_image"))
+        builder.Connect(stamp, noise.GetInputPort("image_time"))
+        rgb = noise.GetOutputPort("rgb_image")
+    return rgb, stamp

@@ -1,0 +1,293 @@
+"""Perception: laser-dot detector, YOLO runtime (ONNX and Darknet), simulated and real cameras."""
+
+import struct
+import time
+
+import cv2
+import numpy as np
+import pytest
+from pydrake.geometry import Cylinder
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from ckm_drake.images import image_to_rgb, rgb_to_image
+from ckm_drake.laser_dot import detect_laser_dot
+from ckm_drake.yolo import ModelError, YoloModel, decode, letterbox, non_max_suppression
+from hardware_interface.cameras import CameraError, OpenCvCamera
+from systems.camera_source import CameraSource
+from systems.laser_dot_detector import LaserDotDetector
+from systems.sim_camera import SimCameraConfig, add_sim_camera
+from systems.yolo_detector import YoloDetector
+
+
+def spot_image(centers, sigma=1.6, peak=(255, 40, 30), size=(120, 160), background=(90, 90, 100)):
+    h, w = size
+    img = np.empty((h, w, 3), float)
+    img[:] = background
+    ys, xs = np.mgrid[0:h, 0:w]
+    for cx, cy in centers:
+        g = np.exp(-((xs - cx) ** 2 + (ys - cy) ** 2) / (2 * sigma**2))[..., None]
+        img = img * (1 - g) + np.array(peak, float) * g
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+# --- laser dot ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("center", [(40.0, 30.0), (71.37, 52.81), (100.5, 80.25), (12.9, 99.62)])
+def test_laser_dot_sub_pixel_centre(center):
+    dot = detect_laser_dot(spot_image([center]))
+    assert dot.valid and dot.confidence > 0.5
+    assert np.linalg.norm(dot.center - center) < 0.1
+
+
+def test_laser_dot_absent_ambiguous_and_glare():
+    assert not detect_laser_dot(spot_image([])).valid
+    two = detect_laser_dot(spot_image([(30, 30), (110, 80)]))
+    assert not two.valid and two.num_spots == 2
+    glare = spot_image([(50.3, 60.7)])
+    glare[10:60, 90:150] = 255  # a saturated white reflection
+    dot = detect_laser_dot(glare)
+    assert dot.valid and np.linalg.norm(dot.center - (50.3, 60.7)) < 0.1
+    with pytest.raises(ValueError, match="RGB or RGBA"):
+        detect_laser_dot(np.zeros((10, 10)))
+
+
+def test_laser_dot_system_reports_image_time():
+    det = LaserDotDetector(period=0.05)
+    ctx = det.CreateDefaultContext()
+    det.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(spot_image([(70.25, 40.5)])))
+    det.GetInputPort("image_time").FixValue(ctx, [1.25])
+    ctx.SetTime(1.3)
+    Simulator(det, ctx).AdvanceTo(1.31)  # one periodic update at 1.30
+    m = det.GetOutputPort("features").Eval(ctx)
+    assert m.valid and m.time == 1.25
+    np.testing.assert_allclose(m.pixels[0], [70.25, 40.5], atol=0.1)
+
+
+# --- YOLO: decode and NMS on hand-made outputs ---------------------------------------------------------
+
+
+def test_decode_and_nms_v8():
+    # (1, 4 + 2, N): two boxes of class 0 that overlap (the weaker is suppressed), one of class 1 on top
+    # of them (kept: NMS is per class), one below the score threshold.
+    cols = [
+        [100, 100, 40, 40, 0.9, 0.1],
+        [102, 101, 40, 40, 0.8, 0.1],
+        [101, 100, 40, 40, 0.05, 0.7],
+        [200, 50, 20, 20, 0.1, 0.1],
+    ]
+    out = np.array(cols, np.float32).T[None]
+    boxes, scores, ids = decode([out], "v8", 2, 320, 0.25)
+    assert len(boxes) == 3
+    keep = non_max_suppression(boxes, scores, ids, 0.45, 0.25)
+    kept = sorted((int(ids[k]), round(float(scores[k]), 2)) for k in keep)
+    assert kept == [(0, 0.9), (1, 0.7)]
+    np.testing.assert_allclose(boxes[0], [80, 80, 120, 120])
+
+
+def test_decode_v5_and_darknet_scales():
+    row = np.array([[0.5, 0.25, 0.1, 0.2, 0.9, 0.2, 0.8]], np.float32)
+    boxes, scores, ids = decode([row], "darknet", 2, 320, 0.25)
+    np.testing.assert_allclose(boxes[0], [160 - 16, 80 - 32, 160 + 16, 80 + 32])
+    assert ids[0] == 1 and scores[0] == pytest.approx(0.72)
+    with pytest.raises(ModelError, match="7 columns; 6 expected"):
+        decode([row], "v5", 1, 320, 0.25)
+
+
+def test_letterbox_maps_back():
+    img = np.zeros((480, 640, 3), np.uint8)
+    boxed, lb = letterbox(img, 320)
+    assert boxed.shape == (320, 320, 3) and lb.scale == 0.5 and lb.pad == (0, 40)
+    np.testing.assert_allclose(lb.to_image(np.array([[144.0, 144.0, 176.0, 176.0]])), [[288, 208, 352, 272]])
+
+
+# --- YOLO: tiny models built here ----------------------------------------------------------------------
+
+
+@pytest.fixture
+def tiny_onnx(tmp_path):
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    rng = np.random.default_rng(0)
+    W = numpy_helper.from_array(rng.normal(size=(6, 3, 1, 1)).astype(np.float32), "W")
+    shape = numpy_helper.from_array(np.array([1, 6, -1], np.int64), "shape")
+    nodes = [
+        helper.make_node("Conv", ["images", "W"], ["c"]),
+        helper.make_node("Reshape", ["c", "shape"], ["r"]),
+        helper.make_node("Sigmoid", ["r"], ["output0"]),
+    ]
+    graph = helper.make_graph(
+        nodes,
+        "tiny",
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, 64, 64])],
+        [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, 6, 4096])],
+        [W, shape],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    path = tmp_path / "tiny.onnx"
+    onnx.save(model, path)
+    return path
+
+
+@pytest.fixture
+def tiny_darknet(tmp_path):
+    cfg = tmp_path / "tiny.cfg"
+    cfg.write_text(
+        "[net]\nwidth=64\nheight=64\nchannels=3\n\n"
+        "[convolutional]\nfilters=21\nsize=1\nstride=1\npad=0\nactivation=linear\n\n"
+        "[yolo]\nmask=0,1,2\nanchors=10,14, 23,27, 37,58\nclasses=2\nnum=3\n"
+    )
+    rng = np.random.default_rng(1)
+    with open(tmp_path / "tiny.weights", "wb") as f:
+        f.write(struct.pack("<iiiq", 0, 2, 0, 0))
+        f.write(rng.normal(scale=0.1, size=21).astype(np.float32).tobytes())  # biases
+        f.write(rng.normal(scale=0.1, size=21 * 3).astype(np.float32).tobytes())  # weights
+    return cfg
+
+
+def test_onnx_model_loads_and_runs(tiny_onnx):
+    model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64, score_threshold=0.9)
+    dets = model.detect(np.zeros((480, 640, 3), np.uint8))
+    assert all(d.class_name in ("socket", "plug") for d in dets)
+    outputs, _ = model.raw_outputs(np.zeros((48, 64, 3), np.uint8))
+    assert outputs[0].shape == (1, 6, 4096)
+
+
+def test_darknet_model_loads_and_runs(tiny_darknet):
+    model = YoloModel(tiny_darknet, ["socket", "plug"], input_size=64)
+    outputs, _ = model.raw_outputs(np.zeros((64, 64, 3), np.uint8))
+    assert outputs[0].shape[1] == 7
+    model.detect(np.zeros((64, 64, 3), np.uint8))
+
+
+def test_model_errors_at_construction(tmp_path, tiny_onnx, tiny_darknet):
+    with pytest.raises(ModelError, match="does not exist"):
+        YoloModel(tmp_path / "missing.onnx", ["a"])
+    bad = tmp_path / "bad.onnx"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(ModelError, match="not a loadable ONNX model"):
+        YoloModel(bad, ["a"], input_size=64)
+    with pytest.raises(ModelError, match="takes 64 x 64 inputs; input_size = 320"):
+        YoloModel(tiny_onnx, ["a", "b"], input_size=320)
+    with pytest.raises(ModelError, match="is for 64 x 64 inputs"):
+        YoloModel(tiny_darknet, ["a", "b"], input_size=320)
+    model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64)
+    with pytest.raises(ModelError, match="class 'cat' is not one of"):
+        YoloDetector(model, "cat")
+
+
+@pytest.mark.parametrize("mode", ["sync", "thread"])
+def test_yolo_detector_system_modes(tiny_onnx, mode):
+    model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64, score_threshold=0.5)
+    det = YoloDetector(model, "socket", period=0.05, mode=mode)
+    ctx = det.CreateDefaultContext()
+    det.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(np.full((48, 64, 3), 128, np.uint8)))
+    det.GetInputPort("image_time").FixValue(ctx, [0.5])
+    sim = Simulator(det, ctx)
+    deadline = time.monotonic() + 10
+    while det.GetOutputPort("detections").Eval(ctx).image_time != 0.5 and time.monotonic() < deadline:
+        sim.AdvanceTo(ctx.get_time() + 0.05)
+        if mode == "thread":
+            time.sleep(0.01)
+    result = det.GetOutputPort("detections").Eval(ctx)
+    assert result.image_time == 0.5
+    expected = model.detect(np.full((48, 64, 3), 128, np.uint8))
+    assert [d.class_name for d in result.detections] == [d.class_name for d in expected]
+    features = det.GetOutputPort("features").Eval(ctx)
+    sockets = [d for d in expected if d.class_name == "socket"]
+    assert features.valid == bool(sockets)
+
+
+# --- cameras --------------------------------------------------------------------------------------------
+
+
+def test_sim_camera_renders_where_the_pinhole_says():
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    points = [(0.05, -0.03, 0.6), (0.0, 0.0, 0.5), (-0.1, 0.07, 0.8)]
+    for p in points:
+        plant.RegisterVisualGeometry(
+            plant.world_body(), RigidTransform(p), Cylinder(0.01, 0.001), str(p), np.array([1, 0, 0, 1.0])
+        )
+    plant.Finalize()
+    config = SimCameraConfig(fps=20)
+    rgb, stamp = add_sim_camera(builder, plant, scene_graph, config)
+    builder.ExportOutput(rgb, "rgb")
+    builder.ExportOutput(stamp, "time")
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(0.06)
+    ctx = sim.get_context()
+    assert diagram.GetOutputPort("time").Eval(ctx)[0] == pytest.approx(0.05)  # the last frame at 20 fps
+    a = image_to_rgb(diagram.GetOutputPort("rgb").Eval(ctx)).astype(int)
+    mask = ((a[:, :, 0] > 128) & (a[:, :, 1] < 100)).astype(np.uint8)
+    _, _, _, centroids = cv2.connectedComponentsWithStats(mask)
+    expected = config.intrinsics().project(np.array(points))
+    found = centroids[1:]
+    for e in expected:
+        assert np.min(np.linalg.norm(found - e, axis=1)) < 1.0
+
+
+def test_sim_camera_noise_is_seeded():
+    from systems.image_noise import ImageNoise
+
+    noise = ImageNoise(5.0, seed=3)
+    ctx = noise.CreateDefaultContext()
+    noise.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(np.full((20, 30, 3), 100, np.uint8)))
+    noise.GetInputPort("image_time").FixValue(ctx, [0.1])
+    a = image_to_rgb(noise.get_output_port().Eval(ctx)).astype(float)
+    assert 4.0 < a.std() < 6.0 and abs(a.mean() - 100) < 1.0
+    again = ImageNoise(5.0, seed=3)
+    ctx2 = again.CreateDefaultContext()
+    again.GetInputPort("rgb_image").FixValue(ctx2, rgb_to_image(np.full((20, 30, 3), 100, np.uint8)))
+    again.GetInputPort("image_time").FixValue(ctx2, [0.1])
+    np.testing.assert_array_equal(image_to_rgb(again.get_output_port().Eval(ctx2)), a)  # reproducible
+    again.GetInputPort("image_time").FixValue(ctx2, [0.2])
+    assert np.any(image_to_rgb(again.get_output_port().Eval(ctx2)) != a)  # a new frame, new noise
+
+
+@pytest.fixture
+def video_file(tmp_path):
+    path = tmp_path / "dot.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 50, (160, 120))
+    for k in range(15):
+        writer.write(cv2.cvtColor(spot_image([(40 + 5 * k, 60)]), cv2.COLOR_RGB2BGR))
+    writer.release()
+    return path
+
+
+def test_opencv_camera_plays_a_video_file(video_file):
+    with OpenCvCamera(str(video_file)) as cam:
+        deadline = time.monotonic() + 5
+        while cam.status != "ended" and time.monotonic() < deadline:
+            time.sleep(0.02)
+        frame = cam.latest()
+    assert frame is not None and frame.rgb.shape == (120, 160, 3) and frame.sequence == 15
+    dot = detect_laser_dot(frame.rgb)
+    assert dot.valid and abs(dot.center[0] - (40 + 5 * 14)) < 1.5  # MJPG blurs a little
+
+
+def test_missing_camera_is_a_clear_error(tmp_path):
+    with pytest.raises(CameraError, match="cannot open camera source"):
+        OpenCvCamera(str(tmp_path / "nothing.avi")).start()
+
+
+def test_camera_source_system_flags_a_dropped_stream(video_file):
+    cam = OpenCvCamera(str(video_file)).start()
+    source = CameraSource(cam, period=0.02, max_age=0.1)
+    ctx = source.CreateDefaultContext()
+    sim = Simulator(source, ctx)
+    sim.set_target_realtime_rate(1.0)
+    sim.AdvanceTo(0.2)
+    assert source.GetOutputPort("status").Eval(ctx)[0] == 1.0
+    assert source.GetOutputPort("rgb_image").Eval(ctx).width() == 160
+    stamp = source.GetOutputPort("image_time").Eval(ctx)[0]
+    assert 0.0 <= stamp <= ctx.get_time() + 0.05
+    sim.AdvanceTo(0.8)  # the 15-frame file ended after 0.3 s: the stream is stale, the diagram runs on
+    assert source.GetOutputPort("status").Eval(ctx)[0] == 0.0
+    cam.stop()
