@@ -56,6 +56,9 @@ class ResolvedRateConfig:
     """Smallest singular value of J W^-1/2 below which damping starts (J in m and rad per coordinate;
     with bending coordinates in 1/m a typical smallest singular value is 4e-3)."""
     max_damping: float = 1e-3
+    rows: list[int] | None = None
+    """Rows of the task to control (e.g. [0, 1, 3, 4] of the paper's task: x, y and both tangent angles,
+    z left free); None controls all."""
     """Damping lambda reached at a singular Jacobian."""
 
 
@@ -93,24 +96,35 @@ class ResolvedRates:
         self.X_TE = None if X_TE is None else np.asarray(X_TE, float)
         self.limits = Limits(params, coords)
         self.n = num_coordinates(params, coords)
+        rows = self.config.rows
+        if rows is not None and (not rows or min(rows) < 0 or max(rows) >= TASK_ROWS[self.config.task]):
+            raise ValueError(
+                f"rows = {rows}; allowed: indices into the {TASK_ROWS[self.config.task]} task rows"
+            )
         w = self.config.weights
         if w is not None and (len(w) != self.n or min(w) <= 0):
             raise ValueError(f"weights must be {self.n} positive numbers; got {w}")
         self._w_isqrt = None if w is None else 1.0 / np.sqrt(np.asarray(w, float))
 
+    @property
+    def num_rows(self) -> int:
+        rows = self.config.rows
+        return TASK_ROWS[self.config.task] if rows is None else len(rows)
+
     def jacobian(self, q):
-        """The tool pose X_WE and the task Jacobian at q."""
+        """The tool pose X_WE and the task Jacobian at q (the selected rows)."""
         task = self.config.task
         if task is Task.PAPER:
-            return paper_jacobian(self.params, q, self.coords, self.X_TE)
-        X, J = tool_jacobian(self.params, q, self.coords, self.X_TE)
-        return X, (J[:3] if task is Task.POSITION else J)
+            X, J = paper_jacobian(self.params, q, self.coords, self.X_TE)
+        else:
+            X, J = tool_jacobian(self.params, q, self.coords, self.X_TE)
+            J = J[:3] if task is Task.POSITION else J
+        return X, (J if self.config.rows is None else J[self.config.rows])
 
     def task_value(self, X_WE):
         """Task coordinates of a tool pose (position, or the paper's position and tangent angles)."""
-        if self.config.task is Task.PAPER:
-            return paper_task(X_WE)
-        return np.asarray(X_WE)[:3, 3]
+        x = paper_task(X_WE) if self.config.task is Task.PAPER else np.asarray(X_WE)[:3, 3]
+        return x if self.config.rows is None else x[self.config.rows]
 
     def rates(self, J, x_dot, secondary=None):
         """q_dot of eq. 23 for one Jacobian; returns (q_dot, damping, sigma_min).

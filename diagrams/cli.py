@@ -101,11 +101,30 @@ def cmd_show(args) -> None:
     _emit(args, result, f"showed {args.mode} mode for {result['simulated_s']:.2f} s")
 
 
+def cmd_heart(args) -> None:
+    from diagrams.heart import load_scenario, run_heart
+
+    scenario = load_scenario(args.scenario, args.scenario_text)
+    if args.robot:
+        scenario.robot = _params(args)
+    points = [int(p) for p in args.points.split(",")] if args.points != "all" else [42, 82, 162, 322]
+    payload, text = run_heart(
+        scenario, points, args.runs, args.seed, args.out, args.json_file, record=args.meshcat, jobs=args.jobs
+    )
+    _emit(args, payload, text)
+
+
 def cmd_demo(args) -> None:
+    from diagrams.heart import load_scenario, run_heart
     from diagrams.velocity_report import run_report
 
-    payload, text = run_report(_params(args), out_dir=args.out)
-    _emit(args, payload, text)
+    # Two runs per point count keep the demo to a few minutes; `ckm heart` runs the paper's five.
+    payload, text = run_heart(
+        load_scenario(), [42, 82, 162, 322], 2, 0, args.out, record=True, jobs=args.jobs
+    )
+    velocity, velocity_text = run_report(_params(args), out_dir=args.out, dt=2e-3)
+    payload["velocity_kinematics"] = velocity
+    _emit(args, payload, text + "\n\n" + velocity_text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -138,8 +157,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="end after this many simulated seconds")
     p.add_argument("--record", help="save a self-contained HTML recording here, e.g. out/show.html")
     p.add_argument("--port", type=int, help="Meshcat port (default: the first free one from 7000)")
+    p = add("heart", cmd_heart, "eye-to-hand heart tracking, simulated (section 3.3, Table 4)")
+    p.add_argument(
+        "--points", default="all", help="42, 82, 162, 322, a comma-separated list, or all (default)"
+    )
+    p.add_argument("--runs", type=int, default=5, help="runs per point count, each with its own noise seed")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first run (default 0)")
+    p.add_argument("--json-file", dest="json_file", help="write every figure here (default: OUT/heart.json)")
+    p.add_argument("--meshcat", action="store_true", help="record the first run of each count (OUT/*.html)")
+    p.add_argument("--out", default="out", help="folder for the results (default: out)")
+    p.add_argument("--jobs", type=int, default=2, help="runs in parallel processes (default 2)")
+    p.add_argument("--scenario", help="scenario YAML (default: diagrams/scenarios/heart.yaml's values)")
+    p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
+    p.add_argument("--jobs", type=int, default=2, help="heart runs in parallel processes (default 2)")
     return parser
 
 

@@ -25,8 +25,14 @@ def add_sim_station(
     robot: RobotParams | None = None,
     plant_params: PlantParams | None = None,
     meshcat: Meshcat | None = None,
+    export_command: bool = True,
 ) -> CkmPlant:
-    """Adds the simulated robot to ``builder`` and exports its ports under ``robot.*``."""
+    """Adds the simulated robot to ``builder`` and exports its ports under ``robot.*``.
+
+    With ``export_command=False`` the command input stays inside the builder, for a controller built in
+    the same diagram to connect to: ``builder.GetMutableSubsystemByName("robot.slider_actuation")``'s
+    ``slider_setpoints`` (tendon mode) or ``"robot.bending_to_joints"``'s ``bending`` (kinematic mode).
+    """
     robot = robot or RobotParams()
     ckm = add_ckm_plant(builder, robot, plant_params)
     plant: MultibodyPlant = ckm.plant
@@ -37,7 +43,8 @@ def add_sim_station(
             actuation.GetOutputPort("desired_state"),
             plant.get_desired_state_input_port(plant.GetModelInstanceByName("ckm_sliders")),
         )
-        builder.ExportInput(actuation.GetInputPort("slider_setpoints"), "robot.slider_command")
+        if export_command:
+            builder.ExportInput(actuation.GetInputPort("slider_setpoints"), "robot.slider_command")
         builder.Connect(plant.get_state_output_port(), reader.GetInputPort("plant_state"))
         builder.ExportOutput(plant.get_state_output_port(), "robot.plant_state")
     else:
@@ -53,7 +60,8 @@ def add_sim_station(
         zero_v = builder.AddNamedSystem("robot.zero_velocity", ConstantVectorSource(np.zeros(zeros)))
         builder.Connect(zero_v.get_output_port(), mux.get_input_port(1))
         builder.Connect(mux.get_output_port(), reader.GetInputPort("plant_state"))
-        builder.ExportInput(to_joints.GetInputPort("bending"), "robot.bending_command")
+        if export_command:
+            builder.ExportInput(to_joints.GetInputPort("bending"), "robot.bending_command")
         builder.ExportOutput(mux.get_output_port(), "robot.plant_state")
     builder.ExportOutput(reader.GetOutputPort("X_WT"), "robot.X_WT")
     builder.ExportOutput(reader.GetOutputPort("estimated_bending"), "robot.estimated_bending")

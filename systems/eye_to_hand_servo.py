@@ -25,7 +25,9 @@ class EyeToHandServo(LeafSystem):
         - tracking
         - pixel_error
 
-    ``V_WE``: the tool point's velocity [vx, vy, vz] in W [m/s] (vz = 0: the map is planar).
+    ``V_WE``: the tool's task velocity in W, [vx, vy] followed by zeros up to ``task_size`` (vz = 0 and the
+    tangent-angle rates 0: the map is planar and the laser keeps its direction) [m/s]. ``offset`` [s]
+    delays the periodic update within the period (after the detector's).
     ``tracking``: 1 for a fresh, valid measurement, else 0 with V_WE = 0. ``pixel_error``: s - s* [px]
     of the last valid measurement.
     """
@@ -37,6 +39,8 @@ class EyeToHandServo(LeafSystem):
         period: float = 1 / 30,
         max_age: float = 0.2,
         max_speed: float = 0.2,
+        task_size: int = 3,
+        offset: float = 0.0,
     ):
         super().__init__()
         if not period > 0:
@@ -48,10 +52,13 @@ class EyeToHandServo(LeafSystem):
         self._features = self.DeclareAbstractInputPort("features", AbstractValue.Make(FeatureMeasurement()))
         self._desired = self.DeclareVectorInputPort("desired_feature", 2)
         self._desired_rate = self.DeclareVectorInputPort("desired_feature_rate", 2)
-        self._velocity = self.DeclareDiscreteState(3)
+        if task_size < 2:
+            raise ValueError(f"task_size = {task_size}; allowed: >= 2 (vx, vy first)")
+        self._task_size = task_size
+        self._velocity = self.DeclareDiscreteState(task_size)
         self._tracking = self.DeclareDiscreteState(1)
         self._error = self.DeclareDiscreteState(2)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("V_WE", self._velocity)
         self.DeclareStateOutputPort("tracking", self._tracking)
         self.DeclareStateOutputPort("pixel_error", self._error)
@@ -59,7 +66,7 @@ class EyeToHandServo(LeafSystem):
     def _update(self, context, state) -> None:
         m: FeatureMeasurement = self._features.Eval(context)
         fresh = m.valid and len(m.pixels) >= 1 and context.get_time() - m.time <= self._max_age
-        v = np.zeros(3)
+        v = np.zeros(self._task_size)
         if fresh:
             e = np.asarray(m.pixels, float)[0] - self._desired.Eval(context)
             rate = -self._gain(float(np.max(np.abs(e)))) * e

@@ -19,23 +19,42 @@ class ImageNoise(LeafSystem):
         - rgb_image
 
     The noise is a function of (``seed``, image time), so a run is reproducible and each frame differs.
+    Drawing 0.9 million normal numbers per frame costs more than rendering it, so a bank of noise images
+    (Gaussian, drawn once from ``seed``) is sampled instead: each frame takes one of them at a random
+    offset, which keeps the per-pixel statistics and decorrelates consecutive frames.
     """
+
+    BANK_SIZE = 12
+    MARGIN = 64
 
     def __init__(self, std: float, seed: int = 0):
         super().__init__()
         if not (np.isfinite(std) and std >= 0):
             raise ValueError(f"std = {std}; allowed: >= 0 intensity levels")
         self._std, self._seed = std, seed
+        self._bank = None  # drawn on first use, when the image size is known
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareVectorInputPort("image_time", 1)
         self.DeclareAbstractOutputPort("rgb_image", lambda: AbstractValue.Make(ImageRgba8U()), self._calc)
 
+    def _noise(self, height: int, width: int, rng) -> np.ndarray:
+        if self._bank is None or self._bank.shape[1:3] != (height + self.MARGIN, width + self.MARGIN):
+            bank_rng = np.random.default_rng(self._seed)
+            shape = (self.BANK_SIZE, height + self.MARGIN, width + self.MARGIN, 3)
+            self._bank = np.rint(self._std * bank_rng.standard_normal(shape, dtype=np.float32)).astype(
+                np.int16
+            )
+        k, dy, dx = rng.integers(self.BANK_SIZE), rng.integers(self.MARGIN), rng.integers(self.MARGIN)
+        return self._bank[k, dy : dy + height, dx : dx + width]
+
     def _calc(self, context, output) -> None:
         image = self._image.Eval(context)
         noisy = ImageRgba8U(image.width(), image.height())
-        data = np.array(image.data, dtype=np.float32)
         if self._std > 0 and image.width() > 0:
             rng = np.random.default_rng([self._seed, int(round(self._time.Eval(context)[0] * 1e6))])
-            data[:, :, :3] += rng.normal(0.0, self._std, data[:, :, :3].shape).astype(np.float32)
-        noisy.mutable_data[:] = np.clip(np.rint(data), 0, 255).astype(np.uint8)
+            rgb = image.data[:, :, :3].astype(np.int16) + self._noise(image.height(), image.width(), rng)
+            noisy.mutable_data[:, :, :3] = np.clip(rgb, 0, 255).astype(np.uint8)
+            noisy.mutable_data[:, :, 3] = image.data[:, :, 3]
+        else:
+            noisy.mutable_data[:] = image.data
         output.set_value(noisy)

@@ -23,11 +23,12 @@ class LaserDotDetector(LeafSystem):
         - features
 
     ``rgb_image``: ImageRgba8U. ``image_time`` [s]: when the image was taken (the context time if
-    unconnected). ``features``: a FeatureMeasurement with one point (the dot's sub-pixel centre), the
-    image time, ``valid`` and the ``confidence``; not valid with no dot, two dots or only glare.
+    unconnected). ``offset`` [s] places the update after the camera's within each period.
+    ``features``: a FeatureMeasurement with one point (the dot's sub-pixel centre), the image time,
+    ``valid`` and the ``confidence``; not valid with no dot, two dots or only glare.
     """
 
-    def __init__(self, period: float = 1 / 30, config: LaserDotConfig | None = None):
+    def __init__(self, period: float = 1 / 30, config: LaserDotConfig | None = None, offset: float = 0.0):
         super().__init__()
         if not period > 0:
             raise ValueError(f"period = {period}; allowed: > 0 s")
@@ -35,7 +36,7 @@ class LaserDotDetector(LeafSystem):
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareVectorInputPort("image_time", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(FeatureMeasurement()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("features", self._state)
 
     def _update(self, context, state) -> None:

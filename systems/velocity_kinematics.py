@@ -5,7 +5,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ckm_drake.kinematics import Coordinates, bending_to_arc_config, num_coordinates
 from ckm_drake.params import RobotParams
-from ckm_drake.resolved_rates import TASK_ROWS, ResolvedRateConfig, ResolvedRates, Task
+from ckm_drake.resolved_rates import ResolvedRateConfig, ResolvedRates, Task
 
 
 class VelocityKinematics(LeafSystem):
@@ -23,7 +23,8 @@ class VelocityKinematics(LeafSystem):
         - saturated
 
     ``V_WE``: the tool's desired velocity in W: [vx, vy, vz] (task "position"), [v; theta_t rates]
-    (task "paper", eq. 22) or [v; omega] (task "geometric") [m/s, rad/s]. ``configuration``: the
+    (task "paper", eq. 22) or [v; omega] (task "geometric") [m/s, rad/s], or the rows of it that
+    ``config.rows`` selects. ``configuration``: the
     integrated coordinates (6 bending coordinates [1/m] with fixed lengths, or the paper's 9 arc
     parameters). ``arc_parameters``: the paper's 9 in either case. ``configuration_rates``: the last
     q_dot. ``saturated``: 1 when the last step was held on or scaled to the limits.
@@ -56,7 +57,7 @@ class VelocityKinematics(LeafSystem):
         self._robot, self._coords, self._dt = robot, coords, period
         self._posture_gain = posture_gain
         self._q_rest = q0.copy() if q_rest is None else np.asarray(q_rest, float)
-        self._V = self.DeclareVectorInputPort("V_WE", TASK_ROWS[task])
+        self._V = self.DeclareVectorInputPort("V_WE", self._rr.num_rows)
         self._q = self.DeclareDiscreteState(q0)
         self._q_dot = self.DeclareDiscreteState(n)
         self._saturated = self.DeclareDiscreteState(1)

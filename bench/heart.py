@@ -1,0 +1,93 @@
+"""Heart-tracking benchmark: wall time and real-time factor of a heart run, and the share of time spent
+in rendering, detection, control and the plant (the rest of the simulator's time).
+
+Run: .venv/bin/python bench/heart.py [--points 42] [--duration 4]
+"""
+
+import argparse
+import cProfile
+import pstats
+import time
+
+import numpy as np
+
+from ckm_drake.heart import centred_heart
+from ckm_drake.servo import ImageToRobotMap
+from diagrams.heart import _build, load_scenario
+
+PARTS = {
+    "rendering": ["camera_sampler.py"],
+    "image noise": ["image_noise.py"],
+    "detection": ["laser_dot_detector.py", "laser_dot.py"],
+    "control": [
+        "eye_to_hand_servo.py",
+        "velocity_kinematics.py",
+        "cable_mapper.py",
+        "resolved_rates.py",
+        "kinematics.py",
+        "cables.py",
+        "limits.py",
+        "heart_reference.py",
+        "slider_actuation.py",
+    ],
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--points", type=int, default=42)
+    parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
+    args = parser.parse_args()
+    scenario = load_scenario()
+    intr = scenario.camera.intrinsics()
+    # A map close to what the calibration finds (3.3e-4 m/px); the benchmark times, it does not score.
+    image_map = ImageToRobotMap(np.diag([3.33e-4, -3.33e-4]), np.array([-0.1064, 0.0797]))
+    rig = _build(
+        scenario,
+        seed=0,
+        image_map=image_map,
+        points=centred_heart(args.points, (intr.cx, intr.cy)),
+        sink=lambda row: None,
+    )
+    rig.simulator.AdvanceTo(0.05)  # first render (renderer set-up) outside the timing
+    profile = cProfile.Profile()
+    t = time.perf_counter()
+    profile.enable()
+    rig.simulator.AdvanceTo(0.05 + args.duration)
+    profile.disable()
+    wall = time.perf_counter() - t
+    stats = pstats.Stats(profile).stats
+    shares = {part: 0.0 for part in PARTS}
+    for (filename, _, _), (_, _, tottime, _, _) in stats.items():
+        for part, files in PARTS.items():
+            if any(filename.endswith("/" + f) for f in files):
+                shares[part] += tottime
+    # With the profiler on the run is slower; the shares are of the profiled time.
+    profiled = sum(v[2] for v in stats.values())
+    print(
+        f"heart run, {args.points} points, {args.duration:.1f} s simulated: {wall:.1f} s wall (profiled), "
+        f"real-time factor {args.duration / wall:.2f}"
+    )
+    for part, seconds in shares.items():
+        print(f"  {part:12s} {seconds:6.2f} s  {100 * seconds / profiled:5.1f} %")
+    rest = profiled - sum(shares.values())
+    print(
+        f"  {'plant+rest':12s} {rest:6.2f} s  {100 * rest / profiled:5.1f} %  (MultibodyPlant/SAP step, "
+        "SceneGraph, framework)"
+    )
+    rig2 = _build(
+        scenario,
+        seed=0,
+        image_map=image_map,
+        points=centred_heart(args.points, (intr.cx, intr.cy)),
+        sink=lambda row: None,
+    )
+    rig2.simulator.AdvanceTo(0.05)
+    t = time.perf_counter()
+    rig2.simulator.AdvanceTo(0.05 + args.duration)
+    wall = time.perf_counter() - t
+    print(f"without the profiler: {wall:.1f} s wall, real-time factor {args.duration / wall:.2f}")
+
+
+if __name__ == "__main__":
+    main()

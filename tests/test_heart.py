@@ -1,0 +1,115 @@
+"""Heart tracking: eq. 35, the Table 4 metrics, the reference, and a short end-to-end run."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ckm_drake.heart import centred_heart, heart_points, tracking_metrics
+from systems.heart_reference import HeartReference
+
+
+@pytest.mark.parametrize("n, step", [(42, 8), (82, 4), (162, 2), (322, 1)])
+def test_heart_point_counts_and_eq35(n, step):
+    pts = heart_points(n)
+    assert pts.shape == (n, 2)
+    top, bottom = pts[: n // 2], pts[n // 2 :]
+    np.testing.assert_allclose(top[:, 0], np.arange(-80, 81, step))
+    x = top[:, 0]
+    np.testing.assert_allclose(top[:, 1], 60 - np.sqrt(1600 - (np.abs(x) - 40) ** 2))
+    xb = bottom[:, 0]
+    np.testing.assert_allclose(bottom[:, 1], 60 - 20 * (np.arccos(1 - np.abs(xb) / 40) - np.pi))
+    assert top[0, 1] == pytest.approx(60.0) and top[n // 4, 1] == pytest.approx(60.0)  # x = -80 and 0
+    assert bottom[n // 4, 1] == pytest.approx(60 + 20 * np.pi)  # the tip at x = 0
+    mirrored = np.sort(np.round(pts * [-1, 1], 9), axis=0)
+    np.testing.assert_allclose(mirrored, np.sort(np.round(pts, 9), axis=0))  # symmetric about x = 0
+
+
+def test_centred_heart_is_centred():
+    pts = centred_heart(82, (319.5, 239.5))
+    np.testing.assert_allclose(0.5 * (pts.min(0) + pts.max(0)), [319.5, 239.5])
+
+
+def test_bad_point_count():
+    with pytest.raises(ValueError, match="num_points = 50; allowed: \\[42, 82, 162, 322\\]"):
+        heart_points(50)
+
+
+def test_metrics_on_known_errors():
+    e = np.array([[3.0, -4.0], [0.0, 0.0], [-1.0, 2.0], [2.0, 2.0]])
+    m = tracking_metrics(e)
+    assert m["max_x"] == 3 and m["max_y"] == 4 and m["min_x"] == 0 and m["min_y"] == 0
+    assert m["mean_x"] == pytest.approx(1.5) and m["mean_y"] == pytest.approx(2.0)
+    assert m["rmse"] == pytest.approx(np.sqrt((25 + 0 + 5 + 8) / 4))
+    with pytest.raises(ValueError, match="no frames"):
+        tracking_metrics(np.zeros((0, 2)))
+
+
+def test_reference_path_passes_the_points_mid_slot():
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 20.0]])
+    ref = HeartReference(pts, start_time=1.0, duration=3.0, mode="path")  # 1 s per point
+    ctx = ref.CreateDefaultContext()
+
+    def at(t):
+        ctx.SetTime(t)
+        return (
+            ref.GetOutputPort("target").Eval(ctx).copy(),
+            ref.GetOutputPort("desired_feature").Eval(ctx).copy(),
+            ref.GetOutputPort("desired_feature_rate").Eval(ctx).copy(),
+            ref.GetOutputPort("target_index").Eval(ctx)[0],
+        )
+
+    assert at(0.5)[3] == -1
+    target, desired, rate, k = at(2.5)  # the middle of slot 1: on point 1
+    assert k == 1
+    np.testing.assert_allclose(target, [10, 0])
+    np.testing.assert_allclose(desired, [10, 0], atol=1e-12)
+    target, desired, rate, k = at(2.0)  # halfway between points 0 and 1
+    np.testing.assert_allclose(desired, [5, 0])
+    np.testing.assert_allclose(rate, [10, 0])
+    points_ref = HeartReference(pts, 1.0, 3.0, mode="points")
+    ctx = points_ref.CreateDefaultContext()
+    ctx.SetTime(3.2)
+    np.testing.assert_allclose(points_ref.GetOutputPort("desired_feature").Eval(ctx), [10, 20])
+    np.testing.assert_allclose(points_ref.GetOutputPort("desired_feature_rate").Eval(ctx), [0, 0])
+
+
+def test_short_heart_run_converges_and_writes_its_files(tmp_path):
+    scenario = (
+        "{heart_duration: 7.0, first_points: 6, approach_time: 1.0, calibration_offsets: [-0.01, 0.01],"
+        " calibration_settle: 0.6}"
+    )
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "diagrams.cli",
+            "heart",
+            "--points",
+            "42",
+            "--runs",
+            "1",
+            "--jobs",
+            "1",
+            "--meshcat",
+            "--out",
+            str(tmp_path),
+            "--scenario-text",
+            scenario,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    payload = json.loads(r.stdout)
+    run = payload["results"]["42"]["runs"][0]
+    assert run["points"] == 6 and run["frames"] >= 25 and run["missed_frames"] == 0
+    assert run["rmse"] < 8.0  # converged onto the moving target (paper, all 42 points: 7.74 px)
+    assert payload["calibration"]["residual_rms_m"] < 1e-3
+    for name in ("heart.json", "heart_42.png", "heart_42_run1.csv", "heart_42_run1.html"):
+        assert (tmp_path / name).stat().st_size > 0
+    rows = (tmp_path / "heart_42_run1.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,target_index") and len(rows) > 50
