@@ -7,6 +7,7 @@ stderr with exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from collections.abc import Callable
@@ -108,10 +109,48 @@ def cmd_heart(args) -> None:
     if args.robot:
         scenario.robot = _params(args)
     points = [int(p) for p in args.points.split(",")] if args.points != "all" else [42, 82, 162, 322]
-    payload, text = run_heart(
-        scenario, points, args.runs, args.seed, args.out, args.json_file, record=args.meshcat, jobs=args.jobs
-    )
+    if not args.hardware:
+        payload, text = run_heart(
+            scenario,
+            points,
+            args.runs,
+            args.seed,
+            args.out,
+            args.json_file,
+            record=args.meshcat,
+            jobs=args.jobs,
+        )
+        _emit(args, payload, text)
+        return
+    from diagrams.hardware_run import hardware_session
+
+    if not args.port or not args.camera:
+        raise CliError("--hardware needs --port PATH (or 'emulator') and --camera SOURCE")
+    with hardware_session(args.port, args.camera, args.out) as hardware:
+        payload, text = run_heart(
+            scenario,
+            points,
+            args.runs,
+            args.seed,
+            args.out,
+            args.json_file,
+            record=False,
+            jobs=1,
+            hardware=hardware,
+        )
     _emit(args, payload, text)
+
+
+def cmd_emulate_teensy(args) -> None:
+    from hardware_interface.teensy_emulator import EmulatorConfig, PtyEmulator
+
+    config = EmulatorConfig(
+        drop_probability=args.drop, corrupt_probability=args.corrupt, reply_delay=args.delay
+    )
+    emulator = PtyEmulator(args.link, config)
+    print(args.link, flush=True)  # the path to open, as the first line on stdout
+    with contextlib.suppress(KeyboardInterrupt):
+        emulator.serve(args.duration, unplug_at=args.unplug_at)
 
 
 def cmd_demo(args) -> None:
@@ -169,6 +208,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=2, help="runs in parallel processes (default 2)")
     p.add_argument("--scenario", help="scenario YAML (default: diagrams/scenarios/heart.yaml's values)")
     p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
+    p.add_argument(
+        "--hardware", action="store_true", help="run on the robot (the wall clock) instead of simulating"
+    )
+    p.add_argument("--port", help="with --hardware: the Teensy's serial port, or 'emulator' for a dry run")
+    p.add_argument(
+        "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
+    )
+    p = add("emulate-teensy", cmd_emulate_teensy, "a Teensy emulator on a pty; prints the path to open")
+    p.add_argument(
+        "--link", default="/tmp/ckm-teensy", help="symlink to the live pty (default /tmp/ckm-teensy)"
+    )
+    p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--drop", type=float, default=0.0, help="probability of dropping an incoming frame")
+    p.add_argument("--corrupt", type=float, default=0.0, help="probability of corrupting an outgoing frame")
+    p.add_argument("--delay", type=float, default=0.0, help="extra delay of every reply [s]")
+    p.add_argument(
+        "--unplug-at", dest="unplug_at", type=float, help="unplug (close the pty) after this many s"
+    )
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--jobs", type=int, default=2, help="heart runs in parallel processes (default 2)")
@@ -179,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (CliError, UnreachableError, ValueError) as e:
+    except (CliError, UnreachableError, ValueError, RuntimeError) as e:
         print(f"ckm {args.command}: error: {e}", file=sys.stderr)
         return 2
     return 0

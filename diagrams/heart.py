@@ -19,21 +19,13 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.geometry import (
-    Box,
-    GeometryInstance,
-    IllustrationProperties,
     Meshcat,
     MeshcatParams,
-    MeshcatVisualizer,
-    MeshcatVisualizerParams,
-    PerceptionProperties,
-    RenderLabel,
-    Rgba,
-    Role,
 )
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
 
 from ckm_drake.heart import PAPER_TABLE4, POINT_COUNTS, centred_heart, tracking_metrics
 from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics
@@ -41,13 +33,13 @@ from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
 from ckm_drake.servo import Gain, ImageToRobotMap, fit_image_to_robot_map
-from diagrams.sim_station import add_sim_station
+from diagrams.hardware_station import make_hardware_station
+from diagrams.sim_station import make_sim_station
 from systems.cable_mapper import CableMapper
 from systems.eye_to_hand_servo import EyeToHandServo
 from systems.heart_reference import HeartReference
 from systems.laser_dot_detector import LaserDotDetector
-from systems.laser_spot_projector import LaserSpotProjector
-from systems.sim_camera import SimCameraConfig, add_sim_camera
+from systems.sim_camera import SimCameraConfig
 from systems.velocity_kinematics import VelocityKinematics
 
 SCENARIOS = Path(__file__).parent / "scenarios"
@@ -155,20 +147,6 @@ LOG_COLUMNS = [
 ]
 
 
-def _add_screen(scene_graph, height: float) -> None:
-    source = scene_graph.RegisterSource("screen")
-    screen = GeometryInstance(RigidTransform([0.0, 0.0, height - 0.001]), Box(0.6, 0.6, 0.002), "screen")
-    white = Rgba(0.92, 0.92, 0.92, 1.0)
-    perception = PerceptionProperties()
-    perception.AddProperty("phong", "diffuse", white)
-    perception.AddProperty("label", "id", RenderLabel(1))
-    screen.set_perception_properties(perception)
-    illustration = IllustrationProperties()
-    illustration.AddProperty("phong", "diffuse", Rgba(0.92, 0.92, 0.92, 0.4))
-    screen.set_illustration_properties(illustration)
-    scene_graph.RegisterAnchoredGeometry(source, screen)
-
-
 def _laser_height(scenario: HeartScenario) -> float:
     X_TE = _laser_offset(scenario)
     return float((forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ X_TE)[2, 3])
@@ -184,9 +162,42 @@ def _laser_offset(scenario: HeartScenario) -> np.ndarray:
 class _Rig:
     diagram: object
     simulator: Simulator
-    screen_height: float
-    camera_pose: RigidTransform
-    meshcat: Meshcat | None
+    camera: SimCameraConfig
+
+
+@dataclasses.dataclass
+class Hardware:
+    """The real robot (or the emulator): its link and camera driver, opened by the caller."""
+
+    link: object
+    camera: object
+
+
+def _station(scenario: HeartScenario, seed: int, meshcat: Meshcat | None, hardware: Hardware | None):
+    """The simulated station with screen, laser spot and camera, or the hardware station."""
+    if hardware is not None:
+        diagram, _ = make_hardware_station(
+            scenario.robot,
+            hardware.link,
+            hardware.camera,
+            period=1.0 / scenario.control_rate,
+            travel=scenario.plant.slider_travel,
+            camera_period=1.0 / scenario.camera.fps,
+        )
+        return diagram, scenario.camera
+    screen_height = _laser_height(scenario) + scenario.laser_to_screen
+    cam = dataclasses.replace(
+        scenario.camera, seed=seed, xyz=[0.0, 0.0, screen_height + scenario.camera_to_screen]
+    )
+    diagram, _ = make_sim_station(
+        scenario.robot,
+        scenario.plant,
+        meshcat=meshcat,
+        camera=cam,
+        screen_height=screen_height,
+        meshcat_publish_period=scenario.meshcat_publish_period,
+    )
+    return diagram, cam
 
 
 def _build(
@@ -197,28 +208,17 @@ def _build(
     points,
     sink,
     meshcat: Meshcat | None = None,
+    hardware: Hardware | None = None,
 ) -> _Rig:
-    """The diagram: with ``image_map`` the closed loop, without it the calibration rig (arc input)."""
-    screen_height = _laser_height(scenario) + scenario.laser_to_screen
-    cam = dataclasses.replace(
-        scenario.camera, seed=seed, xyz=[0.0, 0.0, screen_height + scenario.camera_to_screen]
-    )
+    """Station + controller: with ``image_map`` the closed loop, without it the calibration rig, whose
+    ``arc_command`` input takes the arc parameters to hold."""
     builder = DiagramBuilder()
-    ckm = add_sim_station(builder, scenario.robot, scenario.plant, export_command=False)
-    plant, scene_graph = ckm.plant, ckm.scene_graph
-    _add_screen(scene_graph, screen_height)
-    projector = builder.AddNamedSystem(
-        "laser.projector", LaserSpotProjector(plant, scene_graph, screen_height)
-    )
-    builder.Connect(plant.get_body_poses_output_port(), projector.GetInputPort("body_poses"))
-    builder.Connect(
-        projector.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(projector.source_id)
-    )
-    rgb, stamp = add_sim_camera(builder, plant, scene_graph, cam, "camera0")
+    station_diagram, cam = _station(scenario, seed, meshcat, hardware)
+    station = builder.AddNamedSystem("station", station_diagram)
     frame = 1.0 / cam.fps
     detector = builder.AddNamedSystem("camera0.laser_detector", LaserDotDetector(frame, offset=1e-4))
-    builder.Connect(rgb, detector.GetInputPort("rgb_image"))
-    builder.Connect(stamp, detector.GetInputPort("image_time"))
+    builder.Connect(station.GetOutputPort("camera0.rgb_image"), detector.GetInputPort("rgb_image"))
+    builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
     dt = 1.0 / scenario.control_rate
     mapper = builder.AddNamedSystem(
         "control.cable_mapper",
@@ -226,15 +226,15 @@ def _build(
             scenario.robot, period=dt, travel=scenario.plant.slider_travel, max_rate=scenario.slider_max_rate
         ),
     )
-    actuation = builder.GetMutableSubsystemByName("robot.slider_actuation")
-    builder.Connect(mapper.GetOutputPort("slider_setpoints"), actuation.GetInputPort("slider_setpoints"))
+    builder.Connect(mapper.GetOutputPort("slider_setpoints"), station.GetInputPort("robot.slider_command"))
     reference = builder.AddNamedSystem(
         "reference.heart",
         HeartReference(points, scenario.approach_time, scenario.heart_duration, scenario.reference),
     )
+    zero = builder.AddNamedSystem("control.zero", ConstantVectorSource([0.0]))
+    saturated = zero.get_output_port()
     if image_map is None:
         builder.ExportInput(mapper.GetInputPort("arc_parameters"), "arc_command")
-        saturated = None
     else:
         servo = builder.AddNamedSystem(
             "control.eye_to_hand",
@@ -273,34 +273,30 @@ def _build(
         builder.Connect(detector.GetOutputPort("features"), logger.GetInputPort("features"))
         builder.Connect(reference.GetOutputPort("target"), logger.GetInputPort("target"))
         builder.Connect(reference.GetOutputPort("target_index"), logger.GetInputPort("target_index"))
-        builder.Connect(projector.GetOutputPort("p_WS"), logger.GetInputPort("p_WS"))
-        if saturated is not None:
-            builder.Connect(saturated, logger.GetInputPort("saturated"))
-        else:
-            from pydrake.systems.primitives import ConstantVectorSource
-
-            zero = builder.AddSystem(ConstantVectorSource([0.0]))
-            builder.Connect(zero.get_output_port(), logger.GetInputPort("saturated"))
+        builder.Connect(saturated, logger.GetInputPort("saturated"))
+        if station.HasOutputPort("truth.p_WS"):
+            builder.Connect(station.GetOutputPort("truth.p_WS"), logger.GetInputPort("p_WS"))
+        else:  # the hardware has no ground truth
+            unknown = builder.AddNamedSystem("log.no_truth", ConstantVectorSource(np.full(3, np.nan)))
+            builder.Connect(unknown.get_output_port(), logger.GetInputPort("p_WS"))
     builder.ExportOutput(detector.GetOutputPort("features"), "features")
-    if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(
-            builder,
-            scene_graph,
-            meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=scenario.meshcat_publish_period),
-        )
+    if hardware is not None:
+        builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
     diagram = builder.Build()
-    return _Rig(diagram, Simulator(diagram), screen_height, cam.X_PC(), meshcat)
+    simulator = Simulator(diagram)
+    if hardware is not None:
+        simulator.set_target_realtime_rate(1.0)
+    return _Rig(diagram, simulator, cam)
 
 
-def calibrate(scenario: HeartScenario, progress=None) -> ImageToRobotMap:
+def calibrate(scenario: HeartScenario, progress=None, hardware: Hardware | None = None) -> ImageToRobotMap:
     """Moves the tip over a grid, records where the camera sees the dot, fits eq. 31 by least squares.
 
     The robot coordinates of each pose are what the controller believes: the forward kinematics of the
     commanded arc parameters (the real robot has nothing else); gravity sag and the cables' compliance
     are in the images, so the fit absorbs their linear part and its residual reports the rest.
     """
-    rig = _build(scenario, seed=12345, image_map=None, points=np.zeros((1, 2)), sink=None)
+    rig = _build(scenario, seed=12345, image_map=None, points=np.zeros((1, 2)), sink=None, hardware=hardware)
     ctx = rig.simulator.get_mutable_context()
     port = rig.diagram.GetInputPort("arc_command")
     laser = _laser_offset(scenario)
@@ -334,6 +330,7 @@ def run_once(
     tag: str,
     record: bool = False,
     progress=None,
+    hardware: Hardware | None = None,
 ) -> dict:
     """One heart run; writes ``{tag}.csv`` row by row (kept if the run fails) and returns its metrics."""
     intr = scenario.camera.intrinsics()
@@ -353,18 +350,33 @@ def run_once(
             writer.writerow(row)
 
         meshcat = Meshcat(MeshcatParams(host="localhost")) if record else None
-        run_scenario = dataclasses.replace(scenario, heart_duration=scenario.heart_duration)
-        rig = _build(run_scenario, seed=seed, image_map=image_map, points=points, sink=sink, meshcat=meshcat)
+        rig = _build(
+            scenario,
+            seed=seed,
+            image_map=image_map,
+            points=points,
+            sink=sink,
+            meshcat=meshcat,
+            hardware=hardware,
+        )
         end = scenario.approach_time + duration
         wall = time.perf_counter()
         if meshcat is not None:
             meshcat.StartRecording()
         try:
             sim, ctx = rig.simulator, rig.simulator.get_mutable_context()
+            chunk = 0.5 if hardware is None else 0.1
             while ctx.get_time() < end - 1e-9:
-                sim.AdvanceTo(min(end, ctx.get_time() + 0.5))
+                sim.AdvanceTo(min(end, ctx.get_time() + chunk))
                 if progress:
                     progress(f"{tag}: {ctx.get_time():5.1f} / {end:.1f} s")
+                link_port = "hardware.link_ok"
+                if (
+                    hardware is not None
+                    and ctx.get_time() > 0.5
+                    and rig.diagram.GetOutputPort(link_port).Eval(ctx)[0] < 0.5
+                ):
+                    raise RuntimeError("the Teensy link is lost or a fault is latched: run stopped")
         finally:
             wall = time.perf_counter() - wall
             if meshcat is not None:
@@ -462,6 +474,7 @@ def run_heart(
     record: bool = True,
     jobs: int = 2,
     quiet: bool = False,
+    hardware: Hardware | None = None,
 ):
     """Calibrates, runs every point count ``runs`` times (``jobs`` processes), writes files.
 
@@ -482,7 +495,9 @@ def run_heart(
     json_file = Path(json_path) if json_path else out / "heart.json"
     finished: dict[int, list] = {n: [] for n in point_counts}
     try:
-        image_map = calibrate(scenario, progress)
+        if hardware is not None:
+            jobs, record = 1, False  # one robot: the runs take turns
+        image_map = calibrate(scenario, progress, hardware)
         payload["calibration"] = {
             "R": image_map.R.tolist(),
             "T": image_map.T.tolist(),
@@ -493,7 +508,17 @@ def run_heart(
             for n in point_counts
             for k in range(runs)
         ]
-        if jobs == 1:
+        if hardware is not None:
+            results = (
+                (
+                    w[1],
+                    run_once(*w[:3], seed=w[3], out_dir=w[4], tag=w[5], progress=progress, hardware=hardware)[
+                        0
+                    ],
+                )
+                for w in work
+            )
+        elif jobs == 1:
             results = (_run_job(w) for w in work)
         else:
             import multiprocessing

@@ -15,6 +15,7 @@ import dataclasses
 import os
 import random
 import select
+import threading
 import time
 import tty
 
@@ -221,11 +222,19 @@ class PtyEmulator:
         self._master = None
         self.stalled = False
         self._pending: list[tuple[float, bytes]] = []
+        self._stop = threading.Event()
+        self.started = time.monotonic()
         self.plug()
+
+    def stop(self) -> None:
+        """Ends ``serve`` from another thread."""
+        self._stop.set()
 
     def plug(self) -> None:
         master, slave = os.openpty()
         tty.setraw(slave)
+        # Never block on a PC that stops reading: the frames are dropped, as a Teensy's USB writes are.
+        os.set_blocking(master, False)
         self._slave_name = os.ttyname(slave)
         self._master, self._slave = master, slave
         tmp = self.link_path + ".new"
@@ -251,9 +260,9 @@ class PtyEmulator:
     ) -> None:
         """Runs the device loop (until ``duration`` [s], or forever)."""
         cfg = self.device.config
-        start = last = time.monotonic()
+        start = last = self.started = time.monotonic()
         unplugged_since = None
-        while duration is None or time.monotonic() - start < duration:
+        while (duration is None or time.monotonic() - start < duration) and not self._stop.is_set():
             now = time.monotonic()
             elapsed = now - start
             if (
@@ -281,6 +290,8 @@ class PtyEmulator:
             self._queue(self.device.step(now, now - last))
             last = now
             self._flush(now)
+        if self._master is not None:
+            self.unplug()
 
     def _queue(self, frame: bytes) -> None:
         if frame:

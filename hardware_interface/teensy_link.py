@@ -127,7 +127,9 @@ class TeensyLink:
                 except LinkError:
                     continue
             try:
-                data = self._serial.read(4096)
+                data = self._serial.read(1)  # returns at the first byte (or the 10 ms timeout)
+                if data and self._serial.in_waiting:
+                    data += self._serial.read(self._serial.in_waiting)
             except (serial.SerialException, OSError, TypeError, AttributeError) as e:
                 self._drop(f"read failed: {e}")
                 continue

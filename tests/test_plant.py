@@ -133,7 +133,7 @@ def test_tendon_mode_without_gravity_settles_at_the_commanded_shape(q_arc):
     cc = forward_kinematics(ROBOT, u, Coordinates.BENDING)[:3, 3]
     compliance = sum(0.02 * np.linalg.norm(u[2 * i : 2 * i + 2]) * 0.17 * 0.67 for i in range(3))
     assert np.linalg.norm(tip - cc) < jointed_tip_error_bound(u) + compliance
-    state = diagram.GetOutputPort("robot.plant_state").Eval(context)
+    state = diagram.GetOutputPort("truth.plant_state").Eval(context)
     assert np.abs(state[len(state) // 2 :]).max() < 1e-3  # settled
 
 
@@ -170,7 +170,7 @@ def test_slider_past_travel_is_stopped_by_its_limit():
     diagram, context, _ = settle(setpoints=setpoints, gravity=False, duration=1.0)
     sliders = diagram.GetOutputPort("robot.slider_status").Eval(context)
     assert sliders[2] == pytest.approx(PlantParams().slider_travel, abs=2e-3)
-    state = diagram.GetOutputPort("robot.plant_state").Eval(context)
+    state = diagram.GetOutputPort("truth.plant_state").Eval(context)
     assert np.all(np.isfinite(state))
     u_est = diagram.GetOutputPort("robot.estimated_bending").Eval(context)
     assert np.degrees(np.hypot(*u_est[:2]) * 0.17) < 90

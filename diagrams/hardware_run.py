@@ -1,0 +1,52 @@
+"""Opens the robot for a run and always closes it: the Teensy link (or a spawned emulator), the camera,
+enable and home before, disable (sliders stopped) after, also on an error or Ctrl-C."""
+
+import contextlib
+import subprocess
+import sys
+from pathlib import Path
+
+from diagrams.heart import Hardware
+from hardware_interface.cameras import OpenCvCamera, RealSenseCamera
+from hardware_interface.protocol import Command
+from hardware_interface.teensy_link import TeensyLink
+
+
+@contextlib.contextmanager
+def hardware_session(port: str, camera: str, out_dir: str | Path):
+    """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    emulator = None
+    link = cam = None
+    try:
+        if port == "emulator":
+            link_path = str((out / "teensy-emulator").resolve())
+            emulator = subprocess.Popen(
+                [sys.executable, "-m", "diagrams.cli", "emulate-teensy", "--link", link_path],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            port = emulator.stdout.readline().strip()
+            if not port:
+                raise RuntimeError("the Teensy emulator did not start")
+        link = TeensyLink(port, log_path=out / "teensy.log")
+        cam = (
+            RealSenseCamera()
+            if camera == "realsense"
+            else OpenCvCamera(int(camera) if camera.isdigit() else camera)
+        )
+        cam.start()
+        for command in (Command.CLEAR_FAULT, Command.HOME, Command.ENABLE):
+            link.command(command)
+        yield Hardware(link, cam)
+    finally:
+        if link is not None:
+            with contextlib.suppress(Exception):
+                link.command(Command.DISABLE)  # stops the sliders where they are
+            link.close()
+        if cam is not None:
+            cam.stop()
+        if emulator is not None:
+            emulator.terminate()
+            emulator.wait(timeout=5)

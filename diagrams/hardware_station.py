@@ -1,0 +1,48 @@
+"""The hardware station: the Teensy link and a real camera behind the simulated station's port names.
+
+Ports (the same as ``diagrams/sim_station.py``'s; a test compares them): input ``robot.slider_command``
+(9 set-points [m]); outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
+(6 [1/m], from the sliders by the inverse cable map), ``robot.X_WT`` (its tip pose), and
+``camera0.rgb_image`` / ``camera0.image_time``. Hardware-only health signals are exported under
+``hardware.*`` (``hardware.link_ok``, ``hardware.faults``), as the simulation's ground truth is under
+``truth.*``.
+Run it with ``Simulator.set_target_realtime_rate(1.0)``: the diagram's clock is the wall clock.
+"""
+
+from pydrake.systems.framework import DiagramBuilder
+
+from ckm_drake.params import RobotParams
+from hardware_interface.teensy_link import TeensyLink
+from systems.camera_source import CameraSource
+from systems.slider_state_estimator import SliderStateEstimator
+from systems.teensy_sink import TeensySink
+from systems.teensy_source import TeensySource
+
+
+def make_hardware_station(
+    robot: RobotParams,
+    link: TeensyLink,
+    camera,
+    *,
+    period: float = 0.01,
+    camera_period: float = 1 / 30,
+    travel: float = 0.030,
+):
+    """Returns (diagram, systems) where systems names the sink and source (for their counters)."""
+    builder = DiagramBuilder()
+    sink = builder.AddNamedSystem("robot.teensy_sink", TeensySink(link, period=period, travel=travel))
+    source = builder.AddNamedSystem("robot.teensy_source", TeensySource(link, period=period))
+    estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
+    builder.Connect(source.GetOutputPort("slider_status"), estimator.GetInputPort("slider_status"))
+    builder.ExportInput(sink.GetInputPort("slider_setpoints"), "robot.slider_command")
+    builder.ExportOutput(source.GetOutputPort("slider_status"), "robot.slider_status")
+    builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
+    builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
+    cam = builder.AddNamedSystem("camera0.source", CameraSource(camera, period=camera_period))
+    builder.ExportOutput(cam.GetOutputPort("rgb_image"), "camera0.rgb_image")
+    builder.ExportOutput(cam.GetOutputPort("image_time"), "camera0.image_time")
+    builder.ExportOutput(source.GetOutputPort("link_ok"), "hardware.link_ok")
+    builder.ExportOutput(source.GetOutputPort("faults"), "hardware.faults")
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram, {"sink": sink, "source": source, "camera": cam}

@@ -1,0 +1,40 @@
+"""Streams slider set-points and the valve command to the Teensy (a publish event: the side effect)."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from hardware_interface.teensy_link import TeensyLink
+
+
+class TeensySink(LeafSystem):
+    """Sends the absolute set-points at a fixed rate; clamps them to the travel first and counts clamps.
+
+    .. pydrake_system::
+
+        name: TeensySink
+        input_ports:
+        - slider_setpoints
+        - valve (optional)
+
+    ``slider_setpoints`` [m] (9), ``valve``: > 0.5 opens the gripper's air valve. The device refuses
+    set-points outside its travel or faster than its rate limit; clamping here keeps a bad command from
+    getting that far. Nothing is sent before ``start_time`` (the robot is enabled by the caller).
+    """
+
+    def __init__(self, link: TeensyLink, *, period: float = 0.01, travel: float = 0.030):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"period = {period}; allowed: > 0 s")
+        self._link, self._travel = link, travel
+        self.clamped_count = 0  # an I/O counter, read by the run's log
+        self._setpoints = self.DeclareVectorInputPort("slider_setpoints", 9)
+        self._valve = self.DeclareVectorInputPort("valve", 1)
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
+
+    def _publish(self, context) -> None:
+        s = self._setpoints.Eval(context)
+        clamped = np.clip(s, -self._travel, self._travel)
+        if np.any(clamped != s):
+            self.clamped_count += 1
+        valve = bool(self._valve.Eval(context)[0] > 0.5) if self._valve.HasValue(context) else False
+        self._link.send_setpoint(clamped, valve)

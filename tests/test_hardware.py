@@ -1,0 +1,363 @@
+"""The Teensy protocol, the link against the emulator (with faults), the Drake systems and stations."""
+
+import json
+import subprocess
+import sys
+import threading
+import time
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from hardware_interface.protocol import (
+    Command,
+    Fault,
+    FrameReader,
+    MsgType,
+    ProtocolError,
+    Setpoint,
+    cobs_decode,
+    cobs_encode,
+    crc16,
+    decode,
+    encode,
+)
+from hardware_interface.teensy_emulator import EmulatorConfig, PtyEmulator
+from hardware_interface.teensy_link import CommandRefusedError, LinkError, TeensyLink
+
+# --- protocol -------------------------------------------------------------------------------------------
+
+
+def test_crc_check_value():
+    assert crc16(b"123456789") == 0x29B1
+
+
+@given(st.binary(max_size=600))
+def test_cobs_round_trip_and_no_zeros(data):
+    encoded = cobs_encode(data)
+    assert 0 not in encoded
+    assert cobs_decode(encoded) == data
+
+
+def test_frame_round_trip_and_rejections():
+    sp = Setpoint(tuple(np.linspace(-0.01, 0.01, 9)), True)
+    frame = encode(MsgType.SETPOINT, 65535, sp.pack())
+    assert frame.endswith(b"\x00") and frame.count(0) == 1
+    msg = decode(frame[:-1])
+    assert msg.type is MsgType.SETPOINT and msg.sequence == 65535
+    np.testing.assert_allclose(Setpoint.unpack(msg.payload).positions, sp.positions, atol=1e-7)
+    corrupted = bytearray(frame[:-1])
+    corrupted[5] ^= 0x01
+    with pytest.raises(ProtocolError):
+        decode(bytes(corrupted))
+    with pytest.raises(ProtocolError, match="payload is 3 bytes"):
+        encode(MsgType.SETPOINT, 1, b"abc")
+
+
+def test_reader_survives_garbage_and_split_frames():
+    reader = FrameReader()
+    frame = encode(MsgType.COMMAND, 7, bytes([Command.HOME]))
+    stream = b"\x13\x37garbage\x00" + frame[:3]
+    assert reader.feed(stream) == []
+    msgs = reader.feed(frame[3:] + frame)
+    assert [m.sequence for m in msgs] == [7, 7] and reader.bad_frames == 1
+
+
+# --- the link against the emulator ----------------------------------------------------------------------
+
+
+@pytest.fixture
+def emulator(tmp_path):
+    """Starts emulators served on threads (with serve()'s fault options); stops them afterwards."""
+    running = []
+
+    def start(config=None, **serve):
+        emu = PtyEmulator(str(tmp_path / "teensy"), config)
+        options = {"duration": 20.0, **serve}
+        thread = threading.Thread(target=emu.serve, kwargs=options, daemon=True)
+        thread.start()
+        running.append((emu, thread))
+        return emu
+
+    yield start
+    for emu, thread in running:
+        emu.stop()
+        thread.join(timeout=5)
+
+
+def open_link(emu, tmp_path, **kw):
+    return TeensyLink(emu.link_path, log_path=tmp_path / "link.log", **kw)
+
+
+def enable(link):
+    link.command(Command.CLEAR_FAULT)
+    link.command(Command.HOME)
+    link.command(Command.ENABLE)
+
+
+def stream(link, positions, seconds, rate=100.0):
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        link.send_setpoint(positions)
+        time.sleep(1.0 / rate)
+
+
+def wait_status(link, predicate, timeout=2.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status, _ = link.status()
+        if status is not None and predicate(status):
+            return status
+        time.sleep(0.01)
+    raise AssertionError(f"status never satisfied the condition; last {link.status()}")
+
+
+def test_commands_ack_nak_and_motion(emulator, tmp_path):
+    emu = emulator()
+    with open_link(emu, tmp_path) as link:
+        with pytest.raises(CommandRefusedError, match="NOT_HOMED"):
+            link.command(Command.ENABLE)
+        enable(link)
+        target = np.linspace(-0.02, 0.02, 9)
+        ramp_start = time.monotonic()
+        stream(link, target * 0, 0.1)
+        for k in range(1, 41):  # a 0.4 s ramp, well inside the device's rate limit
+            link.send_setpoint(target * k / 40)
+            time.sleep(0.01)
+        stream(link, target, 0.5)
+        status = wait_status(link, lambda s: np.allclose(s.positions, target, atol=1e-6))
+        assert status.enabled and status.faults == 0
+        assert time.monotonic() - ramp_start > 0.02 / 0.08  # no faster than the speed limit
+    log = (tmp_path / "link.log").read_text()
+    assert "tx SETPOINT" in log and "rx STATUS" in log and "close" in log
+
+
+def test_setpoint_outside_travel_is_refused(emulator, tmp_path):
+    emu = emulator()
+    with open_link(emu, tmp_path) as link:
+        enable(link)
+        stream(link, np.full(9, 0.05), 0.1)
+        status = wait_status(link, lambda s: s.faults & Fault.OUT_OF_TRAVEL)
+        assert max(abs(p) for p in status.positions) == 0.0
+
+
+def test_garbage_and_corrupted_frames_are_counted_and_survived(emulator, tmp_path):
+    emu = emulator(EmulatorConfig(corrupt_probability=0.2, seed=3))
+    with open_link(emu, tmp_path) as link:
+        enable_with_retries(link)
+        link._serial.write(b"\xde\xad\xbe\xef\x00\x01\x02\x00")  # garbage from the PC side too
+        stream(link, np.zeros(9), 0.5)
+        assert link.counters.bad_frames > 5  # corrupted status frames rejected by CRC
+        assert link.counters.frames_received > 20
+        status = wait_status(link, lambda s: s.bad_frames >= 1)
+        assert status.enabled
+
+
+def enable_with_retries(link):
+    for _ in range(5):
+        try:
+            enable(link)
+            return
+        except LinkError:
+            continue
+    raise AssertionError("could not enable through the corrupting link")
+
+
+def test_stalled_pc_trips_the_watchdog(emulator, tmp_path):
+    emu = emulator()
+    with open_link(emu, tmp_path) as link:
+        enable(link)
+        stream(link, np.full(9, 0.005), 0.3)
+        time.sleep(0.4)  # the PC stops sending
+        status = wait_status(link, lambda s: s.faults & Fault.WATCHDOG)
+        assert not status.enabled
+        moving = status.positions
+        time.sleep(0.1)
+        assert link.status()[0].positions == moving  # stopped
+        with pytest.raises(CommandRefusedError, match="FAULT_LATCHED"):
+            link.command(Command.ENABLE)
+        link.command(Command.CLEAR_FAULT)
+        link.command(Command.ENABLE)
+
+
+def test_stalled_device_times_out_without_hanging(emulator, tmp_path):
+    emu = emulator(duration=5.0, stall_at=0.5, stall_for=2.0)
+    with open_link(emu, tmp_path, write_timeout=0.02) as link:
+        enable(link)
+        time.sleep(0.6)
+        t = time.monotonic()
+        with pytest.raises(LinkError, match="no answer to HOME"):
+            link.command(Command.HOME, timeout=0.05, retries=2)
+        sent = 0
+        while link.counters.write_timeouts == 0 and sent < 50_000:  # fill the pty until a write blocks
+            link.send_setpoint(np.zeros(9))
+            sent += 1
+        assert time.monotonic() - t < 5.0
+        assert link.counters.write_timeouts > 0
+
+
+def test_estop_during_motion(emulator, tmp_path):
+    emu = emulator()
+    with open_link(emu, tmp_path) as link:
+        enable(link)
+        for k in range(1, 31):
+            link.send_setpoint(np.full(9, 0.0006 * k))
+            time.sleep(0.01)
+        link.command(Command.ESTOP)
+        status = wait_status(link, lambda s: s.faults & Fault.ESTOP)
+        assert not status.enabled
+        held = status.positions
+        stream(link, np.full(9, 0.02), 0.2)  # set-points are ignored while stopped
+        assert link.status()[0].positions == held
+
+
+def test_burst_after_stall_applies_the_newest(emulator, tmp_path):
+    emu = emulator(duration=4.0, stall_at=1.0, stall_for=0.15)
+    with open_link(emu, tmp_path) as link:
+        enable(link)
+        stream(link, np.zeros(9), 0.9 - (time.monotonic() - emu.started))  # the stall starts at 1.0 s
+        first = link._sequence + 1
+        for k in range(26):  # 0.26 s of set-points: 15 of them are sent during the 0.15 s stall
+            link.send_setpoint(np.full(9, 0.0001 * k))
+            time.sleep(0.01)
+        last = link._sequence
+        stream(link, np.full(9, 0.0025), 0.3)  # the newest again, as the PC streams it
+        applied = [seq for _, seq in emu.device.applied_setpoints if first <= seq <= last]
+        # During the stall the frames pile up; after it the burst is read at once and only its newest
+        # frame is applied: about 15 set-points are skipped, none is applied late.
+        assert len(applied) <= 26 - 10
+        assert applied == sorted(applied)
+        status = wait_status(link, lambda s: abs(s.positions[0] - 0.0025) < 1e-6)
+        assert status.faults == 0
+
+
+def test_unplug_and_reconnect(emulator, tmp_path):
+    emu = emulator(duration=5.0, unplug_at=1.0, replug_after=0.5)
+    with open_link(emu, tmp_path) as link:
+        enable(link)
+        stream(link, np.zeros(9), 0.8)
+        time.sleep(0.5)
+        assert not link.connected
+        deadline = time.monotonic() + 3
+        while not link.connected and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert link.connected and link.counters.reconnects >= 1
+        before = link.counters.frames_received
+        link.command(Command.CLEAR_FAULT)
+        time.sleep(0.2)
+        assert link.counters.frames_received > before
+
+
+def test_134_baud_is_refused():
+    with pytest.raises(LinkError, match="134 baud"):
+        TeensyLink("/dev/null", baudrate=134)
+
+
+# --- Drake side -----------------------------------------------------------------------------------------
+
+
+def test_stations_export_the_same_ports(emulator, tmp_path):
+    from diagrams.hardware_station import make_hardware_station
+    from diagrams.sim_station import make_sim_station
+    from hardware_interface.cameras import OpenCvCamera
+    from systems.sim_camera import SimCameraConfig
+
+    sim, _ = make_sim_station(camera=SimCameraConfig(), screen_height=0.9)
+    emu = emulator(duration=2.0)
+    video = _video(tmp_path)
+    with open_link(emu, tmp_path) as link, OpenCvCamera(str(video)) as cam:
+        from ckm_drake.params import RobotParams
+
+        hw, _ = make_hardware_station(RobotParams(), link, cam)
+
+        def ports(d, prefix_exclude):
+            names = {d.get_input_port(i).get_name() for i in range(d.num_input_ports())}
+            names |= {d.get_output_port(i).get_name() for i in range(d.num_output_ports())}
+            return {n for n in names if not n.startswith(prefix_exclude)}
+
+        assert ports(sim, "truth.") == ports(hw, "hardware.")
+        assert {"robot.slider_command", "robot.slider_status", "camera0.rgb_image"} <= ports(sim, "truth.")
+
+
+def _video(tmp_path):
+    path = tmp_path / "dot.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    for k in range(120):
+        img = np.full((480, 640, 3), 200, np.uint8)
+        cv2.circle(img, (320 + k % 20, 240), 4, (30, 30, 255), -1)  # BGR red dot
+        writer.write(img)
+    writer.release()
+    return path
+
+
+def test_teensy_systems_against_the_emulator(emulator, tmp_path):
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from systems.teensy_sink import TeensySink
+    from systems.teensy_source import TeensySource
+
+    emu = emulator(duration=4.0)
+    with open_link(emu, tmp_path) as link:
+        enable(link)
+        builder = DiagramBuilder()
+        sink = builder.AddSystem(TeensySink(link, period=0.01))
+        source = builder.AddSystem(TeensySource(link, period=0.01))
+        builder.ExportInput(sink.GetInputPort("slider_setpoints"), "setpoints")
+        builder.ExportOutput(source.GetOutputPort("slider_status"), "status")
+        builder.ExportOutput(source.GetOutputPort("link_ok"), "ok")
+        diagram = builder.Build()
+        sim = Simulator(diagram)
+        sim.set_target_realtime_rate(1.0)
+        ctx = sim.get_mutable_context()
+        target = np.linspace(0.0, 0.01, 9)
+        diagram.GetInputPort("setpoints").FixValue(ctx, target)
+        sim.AdvanceTo(1.0)
+        np.testing.assert_allclose(diagram.GetOutputPort("status").Eval(ctx), target, atol=1e-6)
+        assert diagram.GetOutputPort("ok").Eval(ctx)[0] == 1.0
+        diagram.GetInputPort("setpoints").FixValue(ctx, np.full(9, 0.2))  # far outside travel: clamped
+        sim.AdvanceTo(1.2)
+        assert sink.clamped_count > 0
+
+
+def test_heart_dry_run_against_the_emulator(tmp_path):
+    video = _video(tmp_path)
+    scenario = (
+        "{heart_duration: 7.0, first_points: 3, approach_time: 0.5, calibration_offsets: [-0.005, 0.005],"
+        " calibration_settle: 0.3}"
+    )
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "diagrams.cli",
+            "heart",
+            "--hardware",
+            "--port",
+            "emulator",
+            "--camera",
+            str(video),
+            "--points",
+            "42",
+            "--runs",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--scenario-text",
+            scenario,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    payload = json.loads(r.stdout)
+    run = payload["results"]["42"]["runs"][0]
+    assert run["frames"] > 10  # the camera's frames reached the detector on the wall clock
+    log = (tmp_path / "teensy.log").read_text()
+    assert "COMMAND" in log and "SETPOINT" in log and "close" in log
+    assert (tmp_path / "heart_42_run1.csv").stat().st_size > 0
