@@ -4,12 +4,10 @@
 Run: .venv/bin/python bench/control.py   (target: under 1 ms median for the chain)
 """
 
-import statistics
-import time
-
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
+from timing import median_seconds
 
 from ckm_drake.kinematics import arc_to_bending_config, forward_kinematics
 from ckm_drake.params import RobotParams
@@ -28,15 +26,8 @@ PIXELS = np.array([[300.0, 220.0], [360.0, 225.0], [355.0, 280.0], [298.0, 275.0
 DESIRED = np.array([[290.0, 210.0], [350.0, 210.0], [350.0, 270.0], [290.0, 270.0]]).reshape(-1)
 
 
-def median_us(f, repeats=2000) -> float:
-    for _ in range(50):
-        f()
-    samples = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        f()
-        samples.append(time.perf_counter() - t)
-    return statistics.median(samples) * 1e6
+def median_us(f, repeats: int = 2000) -> float:
+    return median_seconds(f, repeats) * 1e06
 
 
 def fresh(context):

@@ -42,14 +42,14 @@ def main() -> None:
     intr = scenario.camera.intrinsics()
     # A map close to what the calibration finds (3.3e-4 m/px); the benchmark times, it does not score.
     image_map = ImageToRobotMap(np.diag([3.33e-4, -3.33e-4]), np.array([-0.1064, 0.0797]))
-    rig = _build(
-        scenario,
-        seed=0,
-        image_map=image_map,
-        points=centred_heart(args.points, (intr.cx, intr.cy)),
-        sink=lambda row: None,
-    )
-    rig.simulator.AdvanceTo(0.05)  # first render (renderer set-up) outside the timing
+    points = centred_heart(args.points, (intr.cx, intr.cy))
+
+    def fresh_rig():
+        rig = _build(scenario, seed=0, image_map=image_map, points=points, sink=lambda row: None)
+        rig.simulator.AdvanceTo(0.05)  # the first render (the renderer's set-up) outside the timing
+        return rig
+
+    rig = fresh_rig()
     profile = cProfile.Profile()
     t = time.perf_counter()
     profile.enable()
@@ -75,14 +75,7 @@ def main() -> None:
         f"  {'plant+rest':12s} {rest:6.2f} s  {100 * rest / profiled:5.1f} %  (MultibodyPlant/SAP step, "
         "SceneGraph, framework)"
     )
-    rig2 = _build(
-        scenario,
-        seed=0,
-        image_map=image_map,
-        points=centred_heart(args.points, (intr.cx, intr.cy)),
-        sink=lambda row: None,
-    )
-    rig2.simulator.AdvanceTo(0.05)
+    rig2 = fresh_rig()
     t = time.perf_counter()
     rig2.simulator.AdvanceTo(0.05 + args.duration)
     wall = time.perf_counter() - t

@@ -4,10 +4,10 @@ Run: .venv/bin/python bench/kinematics.py   (targets: FK + Jacobian + resolved-r
 batch FK > 1e6 configurations per second)
 """
 
-import statistics
 import time
 
 import numpy as np
+from timing import median_seconds
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics, tool_jacobian
 from ckm_drake.params import RobotParams
@@ -16,14 +16,7 @@ from ckm_drake.velocity_sim import PAPER_START_Q
 
 
 def median_us(f, repeats: int = 2000) -> float:
-    for _ in range(50):
-        f()
-    samples = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        f()
-        samples.append(time.perf_counter() - t)
-    return statistics.median(samples) * 1e6
+    return median_seconds(f, repeats) * 1e06
 
 
 def main() -> None:

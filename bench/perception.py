@@ -9,10 +9,7 @@ runtime's own work (letterbox, inference call, decode, NMS), not a real detector
 """
 
 import argparse
-import statistics
-import struct
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,20 +17,16 @@ from pydrake.geometry import Box, Cylinder
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
+from timing import median_seconds
 
 from ckm_drake.laser_dot import detect_laser_dot
 from ckm_drake.yolo import YoloModel
+from ckm_drake.yolo_stand_in import write_stand_in_darknet, write_stand_in_onnx
 from systems.sim_camera import SimCameraConfig, add_sim_camera
 
 
-def median_ms(f, repeats: int) -> float:
-    f()
-    samples = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        f()
-        samples.append(time.perf_counter() - t)
-    return statistics.median(samples) * 1e3
+def median_ms(f, repeats: int = 2000) -> float:
+    return median_seconds(f, repeats) * 1000
 
 
 def render_times():
@@ -73,37 +66,10 @@ def render_times():
 
 
 def stand_in_models(folder: Path, size: int):
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
-
-    rng = np.random.default_rng(0)
-    W = numpy_helper.from_array(rng.normal(size=(6, 3, 1, 1)).astype(np.float32), "W")
-    shape = numpy_helper.from_array(np.array([1, 6, -1], np.int64), "shape")
-    nodes = [
-        helper.make_node("Conv", ["images", "W"], ["c"]),
-        helper.make_node("Reshape", ["c", "shape"], ["r"]),
-        helper.make_node("Sigmoid", ["r"], ["output0"]),
-    ]
-    graph = helper.make_graph(
-        nodes,
-        "standin",
-        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, size, size])],
-        [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, 6, size * size])],
-        [W, shape],
+    return (
+        write_stand_in_onnx(folder / f"standin{size}.onnx", size),
+        write_stand_in_darknet(folder / f"standin{size}.cfg", size),
     )
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
-    model.ir_version = 8
-    onnx_path = folder / f"standin{size}.onnx"
-    onnx.save(model, onnx_path)
-    cfg = folder / f"standin{size}.cfg"
-    cfg.write_text(
-        f"[net]\nwidth={size}\nheight={size}\nchannels=3\n\n[convolutional]\nfilters=21\nsize=1\nstride=1\n"
-        "pad=0\nactivation=linear\n\n[yolo]\nmask=0,1,2\nanchors=10,14, 23,27, 37,58\nclasses=2\nnum=3\n"
-    )
-    with open(cfg.with_suffix(".weights"), "wb") as f:
-        f.write(struct.pack("<iiiq", 0, 2, 0, 0))
-        f.write(rng.normal(scale=0.1, size=21 + 63).astype(np.float32).tobytes())
-    return onnx_path, cfg
 
 
 def main() -> None:

@@ -109,8 +109,9 @@ def cmd_heart(args) -> None:
     if args.robot:
         scenario.robot = _params(args)
     points = [int(p) for p in args.points.split(",")] if args.points != "all" else [42, 82, 162, 322]
-    if not args.hardware:
-        payload, text = run_heart(
+
+    def run(hardware=None):
+        return run_heart(
             scenario,
             points,
             args.runs,
@@ -119,25 +120,18 @@ def cmd_heart(args) -> None:
             args.json_file,
             record=args.meshcat,
             jobs=args.jobs,
-        )
-        _emit(args, payload, text)
-        return
-    from diagrams.hardware_run import hardware_session
-
-    if not args.port or not args.camera:
-        raise CliError("--hardware needs --port PATH (or 'emulator') and --camera SOURCE")
-    with hardware_session(args.port, args.camera, args.out) as hardware:
-        payload, text = run_heart(
-            scenario,
-            points,
-            args.runs,
-            args.seed,
-            args.out,
-            args.json_file,
-            record=False,
-            jobs=1,
             hardware=hardware,
         )
+
+    if not args.hardware:
+        payload, text = run()
+    elif not args.port or not args.camera:
+        raise CliError("--hardware needs --port PATH (or 'emulator') and --camera SOURCE")
+    else:
+        from diagrams.hardware_run import hardware_session
+
+        with hardware_session(args.port, args.camera, args.out) as hardware:
+            payload, text = run(hardware)  # run_heart runs one job and records nothing on hardware
     _emit(args, payload, text)
 
 

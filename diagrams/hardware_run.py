@@ -1,5 +1,6 @@
-"""Opens the robot for a run and always closes it: the Teensy link (or a spawned emulator), the camera,
-enable and home before, disable (sliders stopped) after, also on an error or Ctrl-C."""
+"""Opens the robot for a session and always closes it: the Teensy link (or a spawned emulator) and the
+camera; faults cleared and the sliders homed before, disabled (stopped) after, also on an error or
+Ctrl-C. Each run in between enables the robot for its own duration (``Hardware.armed``)."""
 
 import contextlib
 import subprocess
@@ -12,11 +13,24 @@ from hardware_interface.protocol import Command
 from hardware_interface.teensy_link import TeensyLink
 
 
+def _warm_up() -> None:
+    """Compiles the kinematics kernels now: a first compile inside a run would pause the set-point
+    stream for seconds, and the Teensy's watchdog would stop the robot."""
+    import numpy as np
+
+    from ckm_drake.kinematics import Coordinates, tool_jacobian
+    from ckm_drake.params import RobotParams
+
+    for coords in Coordinates:
+        tool_jacobian(RobotParams(), np.zeros(9 if coords is Coordinates.ARC else 6) + 0.1, coords)
+
+
 @contextlib.contextmanager
 def hardware_session(port: str, camera: str, out_dir: str | Path):
     """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    _warm_up()
     emulator = None
     link = cam = None
     try:
@@ -37,8 +51,8 @@ def hardware_session(port: str, camera: str, out_dir: str | Path):
             else OpenCvCamera(int(camera) if camera.isdigit() else camera)
         )
         cam.start()
-        for command in (Command.CLEAR_FAULT, Command.HOME, Command.ENABLE):
-            link.command(command)
+        for command in (Command.CLEAR_FAULT, Command.HOME):
+            link.command(command)  # each run enables the robot for itself (Hardware.armed)
         yield Hardware(link, cam)
     finally:
         if link is not None:

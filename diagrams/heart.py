@@ -8,6 +8,7 @@ tangent angles held, so the laser keeps pointing up) -> cable mapper -> sliders 
 gravity. The map is calibrated first by a calibration run. The loop closes only through the camera.
 """
 
+import contextlib
 import csv
 import dataclasses
 import gc
@@ -172,6 +173,18 @@ class Hardware:
     link: object
     camera: object
 
+    @contextlib.contextmanager
+    def armed(self):
+        """Enabled for one diagram's run, disabled (sliders stopped) after it, also on an error: between
+        runs nothing streams set-points, and a disabled robot does not trip the watchdog meanwhile."""
+        from hardware_interface.protocol import Command
+
+        self.link.command(Command.ENABLE)
+        try:
+            yield
+        finally:
+            self.link.command(Command.DISABLE)
+
 
 def _station(scenario: HeartScenario, seed: int, meshcat: Meshcat | None, hardware: Hardware | None):
     """The simulated station with screen, laser spot and camera, or the hardware station."""
@@ -301,22 +314,24 @@ def calibrate(scenario: HeartScenario, progress=None, hardware: Hardware | None 
     port = rig.diagram.GetInputPort("arc_command")
     laser = _laser_offset(scenario)
     p0 = (forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ laser)[:3, 3]
-    pixels, robot_xy = [], []
     grid = [(dx, dy) for dx in scenario.calibration_offsets for dy in scenario.calibration_offsets]
-    u = np.zeros(6)
-    for k, (dx, dy) in enumerate(grid):
+    arcs, u = [], np.zeros(6)
+    for dx, dy in grid:  # all poses first: on the robot the diagram must not pause between them
         u = inverse_kinematics(
             scenario.robot, p0 + [dx, dy, 0.0], tool_axis_target=[0, 0, 1], q0=u, X_TE=laser, tolerance=1e-3
         )
-        arc = bending_to_arc_config(scenario.robot, u)
-        port.FixValue(ctx, arc)
-        rig.simulator.AdvanceTo(ctx.get_time() + scenario.calibration_settle)
-        m = rig.diagram.GetOutputPort("features").Eval(ctx)
-        if m.valid:
-            pixels.append(m.pixels[0])
-            robot_xy.append((forward_kinematics(scenario.robot, arc) @ laser)[:2, 3])
-        if progress:
-            progress(f"calibration {k + 1}/{len(grid)}")
+        arcs.append(bending_to_arc_config(scenario.robot, u))
+    pixels, robot_xy = [], []
+    with hardware.armed() if hardware else contextlib.nullcontext():
+        for k, arc in enumerate(arcs):
+            port.FixValue(ctx, arc)
+            rig.simulator.AdvanceTo(ctx.get_time() + scenario.calibration_settle)
+            m = rig.diagram.GetOutputPort("features").Eval(ctx)
+            if m.valid:
+                pixels.append(m.pixels[0])
+                robot_xy.append((forward_kinematics(scenario.robot, arc) @ laser)[:2, 3])
+            if progress:
+                progress(f"calibration {k + 1}/{len(grid)}")
     return fit_image_to_robot_map(pixels, robot_xy)
 
 
@@ -364,19 +379,8 @@ def run_once(
         if meshcat is not None:
             meshcat.StartRecording()
         try:
-            sim, ctx = rig.simulator, rig.simulator.get_mutable_context()
-            chunk = 0.5 if hardware is None else 0.1
-            while ctx.get_time() < end - 1e-9:
-                sim.AdvanceTo(min(end, ctx.get_time() + chunk))
-                if progress:
-                    progress(f"{tag}: {ctx.get_time():5.1f} / {end:.1f} s")
-                link_port = "hardware.link_ok"
-                if (
-                    hardware is not None
-                    and ctx.get_time() > 0.5
-                    and rig.diagram.GetOutputPort(link_port).Eval(ctx)[0] < 0.5
-                ):
-                    raise RuntimeError("the Teensy link is lost or a fault is latched: run stopped")
+            with hardware.armed() if hardware else contextlib.nullcontext():
+                _advance(rig, end, tag, progress, watch_link=hardware is not None)
         finally:
             wall = time.perf_counter() - wall
             if meshcat is not None:
@@ -407,6 +411,22 @@ def run_once(
     del rig
     gc.collect()
     return metrics, data
+
+
+def _advance(rig: _Rig, end: float, tag: str, progress, watch_link: bool) -> None:
+    """Runs the diagram to ``end``; on the robot, in short steps that stop the run if the link fails."""
+    sim, ctx = rig.simulator, rig.simulator.get_mutable_context()
+    chunk = 0.1 if watch_link else 0.5
+    while ctx.get_time() < end - 1e-9:
+        sim.AdvanceTo(min(end, ctx.get_time() + chunk))
+        if progress:
+            progress(f"{tag}: {ctx.get_time():5.1f} / {end:.1f} s")
+        if (
+            watch_link
+            and ctx.get_time() > 0.5
+            and rig.diagram.GetOutputPort("hardware.link_ok").Eval(ctx)[0] < 0.5
+        ):
+            raise RuntimeError("the Teensy link is lost or a fault is latched: run stopped")
 
 
 def _plot(path: Path, data, num_points: int) -> None:

@@ -1,6 +1,5 @@
 """Perception: laser-dot detector, YOLO runtime (ONNX and Darknet), simulated and real cameras."""
 
-import struct
 import time
 
 import cv2
@@ -15,6 +14,7 @@ from pydrake.systems.framework import DiagramBuilder
 from ckm_drake.images import image_to_rgb, rgb_to_image
 from ckm_drake.laser_dot import detect_laser_dot
 from ckm_drake.yolo import ModelError, YoloModel, decode, letterbox, non_max_suppression
+from ckm_drake.yolo_stand_in import write_stand_in_darknet, write_stand_in_onnx
 from hardware_interface.cameras import CameraError, OpenCvCamera
 from systems.camera_source import CameraSource
 from systems.laser_dot_detector import LaserDotDetector
@@ -109,45 +109,12 @@ def test_letterbox_maps_back():
 
 @pytest.fixture
 def tiny_onnx(tmp_path):
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
-
-    rng = np.random.default_rng(0)
-    W = numpy_helper.from_array(rng.normal(size=(6, 3, 1, 1)).astype(np.float32), "W")
-    shape = numpy_helper.from_array(np.array([1, 6, -1], np.int64), "shape")
-    nodes = [
-        helper.make_node("Conv", ["images", "W"], ["c"]),
-        helper.make_node("Reshape", ["c", "shape"], ["r"]),
-        helper.make_node("Sigmoid", ["r"], ["output0"]),
-    ]
-    graph = helper.make_graph(
-        nodes,
-        "tiny",
-        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, 64, 64])],
-        [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, 6, 4096])],
-        [W, shape],
-    )
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
-    model.ir_version = 8
-    path = tmp_path / "tiny.onnx"
-    onnx.save(model, path)
-    return path
+    return write_stand_in_onnx(tmp_path / "tiny.onnx", 64)
 
 
 @pytest.fixture
 def tiny_darknet(tmp_path):
-    cfg = tmp_path / "tiny.cfg"
-    cfg.write_text(
-        "[net]\nwidth=64\nheight=64\nchannels=3\n\n"
-        "[convolutional]\nfilters=21\nsize=1\nstride=1\npad=0\nactivation=linear\n\n"
-        "[yolo]\nmask=0,1,2\nanchors=10,14, 23,27, 37,58\nclasses=2\nnum=3\n"
-    )
-    rng = np.random.default_rng(1)
-    with open(tmp_path / "tiny.weights", "wb") as f:
-        f.write(struct.pack("<iiiq", 0, 2, 0, 0))
-        f.write(rng.normal(scale=0.1, size=21).astype(np.float32).tobytes())  # biases
-        f.write(rng.normal(scale=0.1, size=21 * 3).astype(np.float32).tobytes())  # weights
-    return cfg
+    return write_stand_in_darknet(tmp_path / "tiny.cfg", 64)
 
 
 def test_onnx_model_loads_and_runs(tiny_onnx):
