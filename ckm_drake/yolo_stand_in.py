@@ -42,9 +42,9 @@ def write_stand_in_darknet(cfg_path: str | Path, size: int, num_classes: int = 2
     cfg_path = Path(cfg_path)
     filters = 3 * (5 + num_classes)
     cfg_path.write_text(
-        f"[net]\\nwidth={size}\\nheight={size}\\nchannels=3\\n\\n"
-        f"[convolutional]\\nfilters={filters}\\nsize=1\\nstride=1\\npad=0\\nactivation=linear\\n\\n"
-        f"[yolo]\\nmask=0,1,2\\nanchors=10,14, 23,27, 37,58\\nclasses={num_classes}\\nnum=3\\n"
+        f"[net]\nwidth={size}\nheight={size}\nchannels=3\n\n"
+        f"[convolutional]\nfilters={filters}\nsize=1\nstride=1\npad=0\nactivation=linear\n\n"
+        f"[yolo]\nmask=0,1,2\nanchors=10,14, 23,27, 37,58\nclasses={num_classes}\nnum=3\n"
     )
     rng = np.random.default_rng(seed)
     with open(cfg_path.with_suffix(".weights"), "wb") as f:

@@ -109,6 +109,9 @@ def cmd_heart(args) -> None:
     if args.robot:
         scenario.robot = _params(args)
     points = [int(p) for p in args.points.split(",")] if args.points != "all" else [42, 82, 162, 322]
+    json_file = args.json if isinstance(args.json, str) else None  # --json FILE; plain --json: stdout
+    if json_file:
+        args.json = False
 
     def run(hardware=None):
         return run_heart(
@@ -117,7 +120,7 @@ def cmd_heart(args) -> None:
             args.runs,
             args.seed,
             args.out,
-            args.json_file,
+            json_file,
             record=args.meshcat,
             jobs=args.jobs,
             hardware=hardware,
@@ -164,9 +167,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ckm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def add(name: str, func: Callable, help_text: str) -> argparse.ArgumentParser:
+    def add(name: str, func: Callable, help_text: str, json_file: bool = False) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
-        p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+        if json_file:
+            p.add_argument(
+                "--json",
+                nargs="?",
+                const=True,
+                default=False,
+                metavar="FILE",
+                help="machine-readable output: on stdout, or written to FILE",
+            )
+        else:
+            p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
         p.add_argument("--robot", help="robot parameters YAML (default: the paper's robot)")
         p.set_defaults(func=func)
         return p
@@ -190,13 +203,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="end after this many simulated seconds")
     p.add_argument("--record", help="save a self-contained HTML recording here, e.g. out/show.html")
     p.add_argument("--port", type=int, help="Meshcat port (default: the first free one from 7000)")
-    p = add("heart", cmd_heart, "eye-to-hand heart tracking, simulated (section 3.3, Table 4)")
+    p = add(
+        "heart", cmd_heart, "eye-to-hand heart tracking, simulated (section 3.3, Table 4)", json_file=True
+    )
     p.add_argument(
         "--points", default="all", help="42, 82, 162, 322, a comma-separated list, or all (default)"
     )
     p.add_argument("--runs", type=int, default=5, help="runs per point count, each with its own noise seed")
     p.add_argument("--seed", type=int, default=0, help="seed of the first run (default 0)")
-    p.add_argument("--json-file", dest="json_file", help="write every figure here (default: OUT/heart.json)")
     p.add_argument("--meshcat", action="store_true", help="record the first run of each count (OUT/*.html)")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--jobs", type=int, default=2, help="runs in parallel processes (default 2)")

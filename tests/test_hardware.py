@@ -361,3 +361,45 @@ def test_heart_dry_run_against_the_emulator(tmp_path):
     log = (tmp_path / "teensy.log").read_text()
     assert "COMMAND" in log and "SETPOINT" in log and "close" in log
     assert (tmp_path / "heart_42_run1.csv").stat().st_size > 0
+
+
+def test_ctrl_c_stops_the_robot_and_keeps_the_logs(tmp_path):
+    import signal
+
+    video = _video(tmp_path)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "diagrams.cli",
+            "heart",
+            "--hardware",
+            "--port",
+            "emulator",
+            "--camera",
+            str(video),
+            "--points",
+            "42",
+            "--runs",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--scenario-text",
+            "{calibration_offsets: [-0.005, 0.005], calibration_settle: 0.3}",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    csv_path = tmp_path / "heart_42_run1.csv"
+    while not (csv_path.exists() and csv_path.stat().st_size > 500) and time.monotonic() < deadline:
+        time.sleep(0.2)  # wait until the heart run is under way
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=30)
+    assert proc.returncode != 0
+    log = (tmp_path / "teensy.log").read_text()
+    assert log.rstrip().splitlines()[-1].split()[1] == "close"
+    assert "COMMAND" in log and "DISABLE" in log.split("SETPOINT")[-1]  # disabled after the last set-point
+    assert csv_path.stat().st_size > 500
+    assert json.loads((tmp_path / "heart.json").read_text())["experiment"] == "heart_tracking"

@@ -99,17 +99,19 @@ def test_short_heart_run_converges_and_writes_its_files(tmp_path):
             "--scenario-text",
             scenario,
             "--json",
+            str(tmp_path / "figures.json"),
         ],
         capture_output=True,
         text=True,
     )
     assert r.returncode == 0, r.stderr
-    payload = json.loads(r.stdout)
+    assert "RMSE" in r.stdout and "paper" in r.stdout  # the table, beside the paper's
+    payload = json.loads((tmp_path / "figures.json").read_text())
     run = payload["results"]["42"]["runs"][0]
     assert run["points"] == 6 and run["frames"] >= 25 and run["missed_frames"] == 0
     assert run["rmse"] < 8.0  # converged onto the moving target (paper, all 42 points: 7.74 px)
     assert payload["calibration"]["residual_rms_m"] < 1e-3
-    for name in ("heart.json", "heart_42.png", "heart_42_run1.csv", "heart_42_run1.html"):
+    for name in ("heart_42.png", "heart_42_run1.csv", "heart_42_run1.html"):
         assert (tmp_path / name).stat().st_size > 0
     rows = (tmp_path / "heart_42_run1.csv").read_text().splitlines()
     assert rows[0].startswith("t_s,target_index") and len(rows) > 50

@@ -117,6 +117,16 @@ def tiny_darknet(tmp_path):
     return write_stand_in_darknet(tmp_path / "tiny.cfg", 64)
 
 
+def test_class_names_file(tmp_path):
+    from ckm_drake.yolo import load_class_names
+
+    (tmp_path / "names.txt").write_text("socket\nplug\n\n")
+    assert load_class_names(tmp_path / "names.txt") == ["socket", "plug"]
+    (tmp_path / "empty.txt").write_text("\n")
+    with pytest.raises(ModelError, match="lists no class"):
+        load_class_names(tmp_path / "empty.txt")
+
+
 def test_onnx_model_loads_and_runs(tiny_onnx):
     model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64, score_threshold=0.9)
     dets = model.detect(np.zeros((480, 640, 3), np.uint8))
