@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import signal
 import sys
 from collections.abc import Callable
 
@@ -133,6 +134,8 @@ def cmd_heart(args) -> None:
     else:
         from diagrams.hardware_run import hardware_session
 
+        # Ctrl-C must stop the robot even where the shell started us with SIGINT ignored (a background job).
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         with hardware_session(args.port, args.camera, args.out) as hardware:
             payload, text = run(hardware)  # run_heart runs one job and records nothing on hardware
     _emit(args, payload, text)
