@@ -5,9 +5,9 @@ Run: .venv/bin/python bench/control.py   (target: under 1 ms median for the chai
 """
 
 import numpy as np
+from _timing import median_seconds
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
-from timing import median_seconds
 
 from ckm_drake.kinematics import arc_to_bending_config, forward_kinematics
 from ckm_drake.params import RobotParams

@@ -7,7 +7,7 @@ batch FK > 1e6 configurations per second)
 import time
 
 import numpy as np
-from timing import median_seconds
+from _timing import median_seconds
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics, tool_jacobian
 from ckm_drake.params import RobotParams

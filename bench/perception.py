@@ -13,11 +13,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from _timing import median_seconds
 from pydrake.geometry import Box, Cylinder
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
-from timing import median_seconds
 
 from ckm_drake.laser_dot import detect_laser_dot
 from ckm_drake.yolo import YoloModel
