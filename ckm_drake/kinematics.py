@@ -211,3 +211,31 @@ def paper_task(X_WE):
     """The paper's task vector [p_x, p_y, p_z, theta_t1, theta_t2] of a tool pose (eq. 22)."""
     X_WE = np.asarray(X_WE)
     return np.concatenate([X_WE[..., :3, 3], tangent_angles(X_WE[..., :3, :3])], -1)
+
+
+def ray_plane_point(X_WE, height: float) -> np.ndarray:
+    """Where the tool's +z ray (a laser beam) meets the horizontal plane z = height, (x, y, z) in W."""
+    X_WE = np.asarray(X_WE)
+    p, t = X_WE[..., :3, 3], X_WE[..., :3, 2]
+    s = (height - p[..., 2]) / t[..., 2]
+    if np.any(t[..., 2] <= 1e-9) or np.any(s <= 0):
+        raise ValueError(
+            f"the tool's +z ray does not reach the plane z = {height} m (it points away from it)"
+        )
+    return p + s[..., None] * t
+
+
+def ray_plane_jacobian(X_WE, J, height: float):
+    """The ray's point on the plane z = height and its Jacobian (3, n), from the tool's geometric Jacobian.
+
+    With d = p + s t, s = (h - p_z) / t_z, dt/dq = w x t: dd/dq = dp/dq + s dt/dq + t ds/dq and
+    ds/dq = -(dp_z/dq t_z + (h - p_z) dt_z/dq) / t_z^2.
+    """
+    X_WE, J = np.asarray(X_WE), np.asarray(J)
+    p, t = X_WE[:3, 3], X_WE[:3, 2]
+    d = ray_plane_point(X_WE, height)
+    s = (height - p[2]) / t[2]
+    Jv, Jw = J[:3], J[3:]
+    dt = np.cross(Jw, t, axisa=0, axisb=0, axisc=0)
+    ds = -(Jv[2] * t[2] + (height - p[2]) * dt[2]) / t[2] ** 2
+    return d, Jv + s * dt + np.outer(t, ds)

@@ -23,6 +23,8 @@ from ckm_drake.kinematics import (
     num_coordinates,
     paper_jacobian,
     paper_task,
+    ray_plane_jacobian,
+    ray_plane_point,
     tool_jacobian,
 )
 from ckm_drake.limits import Limits
@@ -33,9 +35,10 @@ class Task(enum.Enum):
     POSITION = "position"  # [v_x, v_y, v_z] of the tool point
     PAPER = "paper"  # [v_x, v_y, v_z, theta_t1 rate, theta_t2 rate], paper eq. 22
     GEOMETRIC = "geometric"  # [v; omega], 6 rows
+    LASER_DOT = "laser_dot"  # [x, y] rates of where the tool's +z ray meets the plane z = plane_height
 
 
-TASK_ROWS = {Task.POSITION: 3, Task.PAPER: 5, Task.GEOMETRIC: 6}
+TASK_ROWS = {Task.POSITION: 3, Task.PAPER: 5, Task.GEOMETRIC: 6, Task.LASER_DOT: 2}
 
 
 def damped_pseudoinverse(J, weights=None, damping: float = 0.0):
@@ -56,6 +59,8 @@ class ResolvedRateConfig:
     """Smallest singular value of J W^-1/2 below which damping starts (J in m and rad per coordinate;
     with bending coordinates in 1/m a typical smallest singular value is 4e-3)."""
     max_damping: float = 1e-3
+    plane_height: float = 0.0
+    """Height [m] of the plane the LASER_DOT task's ray meets."""
     rows: list[int] | None = None
     """Rows of the task to control (e.g. [0, 1, 3, 4] of the paper's task: x, y and both tangent angles,
     z left free); None controls all."""
@@ -116,6 +121,9 @@ class ResolvedRates:
         task = self.config.task
         if task is Task.PAPER:
             X, J = paper_jacobian(self.params, q, self.coords, self.X_TE)
+        elif task is Task.LASER_DOT:
+            X, J = tool_jacobian(self.params, q, self.coords, self.X_TE)
+            J = ray_plane_jacobian(X, J, self.config.plane_height)[1][:2]
         else:
             X, J = tool_jacobian(self.params, q, self.coords, self.X_TE)
             J = J[:3] if task is Task.POSITION else J
@@ -123,7 +131,12 @@ class ResolvedRates:
 
     def task_value(self, X_WE):
         """Task coordinates of a tool pose (position, or the paper's position and tangent angles)."""
-        x = paper_task(X_WE) if self.config.task is Task.PAPER else np.asarray(X_WE)[:3, 3]
+        if self.config.task is Task.PAPER:
+            x = paper_task(X_WE)
+        elif self.config.task is Task.LASER_DOT:
+            x = ray_plane_point(X_WE, self.config.plane_height)[:2]
+        else:
+            x = np.asarray(X_WE)[:3, 3]
         return x if self.config.rows is None else x[self.config.rows]
 
     def rates(self, J, x_dot, secondary=None):

@@ -154,16 +154,24 @@ def cmd_emulate_teensy(args) -> None:
 
 
 def cmd_demo(args) -> None:
+    from pathlib import Path
+
     from diagrams.heart import load_scenario, run_heart
     from diagrams.velocity_report import run_report
 
-    # Two runs per point count keep the demo to a few minutes; `ckm heart` runs the paper's five.
-    payload, text = run_heart(
-        load_scenario(), [42, 82, 162, 322], 2, 0, args.out, record=True, jobs=args.jobs
-    )
+    # Both controllers, one run per point count (the noise seeds move the RMSE by under 0.01 px), keep the
+    # demo to a few minutes; `ckm heart --runs 5` runs the paper's protocol.
+    payload, texts = {}, []
+    for controller in ("planar_map", "laser_ray"):
+        scenario = load_scenario(text=f"{{controller: {controller}}}")
+        result, text = run_heart(
+            scenario, [42, 82, 162, 322], 1, 0, Path(args.out) / controller, record=True, jobs=args.jobs
+        )
+        payload[controller] = result
+        texts.append(f"== controller: {controller}\n{text}")
     velocity, velocity_text = run_report(_params(args), out_dir=args.out, dt=2e-3)
     payload["velocity_kinematics"] = velocity
-    _emit(args, payload, text + "\n\n" + velocity_text)
+    _emit(args, payload, "\n\n".join(texts + [velocity_text]))
 
 
 def build_parser() -> argparse.ArgumentParser:

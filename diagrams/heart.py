@@ -69,6 +69,12 @@ class HeartScenario:
     """Track only the first N points (0: all); for short test runs."""
     gain: float = 4.0
     """Servo gain lambda [1/s]."""
+    controller: str = "planar_map"
+    """'planar_map': the paper's eq. 31 map to a tip velocity, laser direction held; 'laser_ray': the exact
+    kinematics of the dot (where the tip's beam meets the screen) as the task, the redundancy pulled
+    towards the straight pose."""
+    posture_gain: float = 1.0
+    """Null-space pull towards the straight pose with the 'laser_ray' controller [1/s]."""
     reference: str = "path"
     """'path': follow the polyline through the points with feed-forward; 'points': step to each point."""
     servo_rate: float = 30.0
@@ -213,6 +219,46 @@ def _station(scenario: HeartScenario, seed: int, meshcat: Meshcat | None, hardwa
     return diagram, cam
 
 
+def _controller(builder: DiagramBuilder, scenario: HeartScenario, image_map: ImageToRobotMap, dt: float):
+    """The eye-to-hand servo and the velocity kinematics of the chosen controller."""
+    laser = _laser_offset(scenario)
+    if scenario.controller == "planar_map":
+        config, size, gain = ResolvedRateConfig(task=Task.PAPER, rows=[0, 1, 3, 4]), 4, 0.0
+    elif scenario.controller == "laser_ray":
+        height = _laser_height(scenario) + scenario.laser_to_screen
+        config, size, gain = (
+            ResolvedRateConfig(task=Task.LASER_DOT, plane_height=height),
+            2,
+            scenario.posture_gain,
+        )
+    else:
+        raise ValueError(f"controller = {scenario.controller!r}; allowed: 'planar_map', 'laser_ray'")
+    servo = builder.AddNamedSystem(
+        "control.eye_to_hand",
+        EyeToHandServo(
+            image_map,
+            Gain(scenario.gain, scenario.gain),
+            period=1.0 / scenario.servo_rate,
+            task_size=size,
+            offset=2e-4,
+        ),
+    )
+    vk = builder.AddNamedSystem(
+        "control.velocity_kinematics",
+        VelocityKinematics(
+            scenario.robot,
+            np.zeros(6),
+            task=config.task,
+            period=dt,
+            X_TE=laser,
+            config=config,
+            posture_gain=gain,
+            q_rest=np.zeros(6),
+        ),
+    )
+    return servo, vk
+
+
 def _build(
     scenario: HeartScenario,
     *,
@@ -249,28 +295,7 @@ def _build(
     if image_map is None:
         builder.ExportInput(mapper.GetInputPort("arc_parameters"), "arc_command")
     else:
-        servo = builder.AddNamedSystem(
-            "control.eye_to_hand",
-            EyeToHandServo(
-                image_map,
-                Gain(scenario.gain, scenario.gain),
-                period=1.0 / scenario.servo_rate,
-                task_size=4,
-                offset=2e-4,
-            ),
-        )
-        rr = ResolvedRateConfig(task=Task.PAPER, rows=[0, 1, 3, 4])
-        vk = builder.AddNamedSystem(
-            "control.velocity_kinematics",
-            VelocityKinematics(
-                scenario.robot,
-                np.zeros(6),
-                task=Task.PAPER,
-                period=dt,
-                X_TE=_laser_offset(scenario),
-                config=rr,
-            ),
-        )
+        servo, vk = _controller(builder, scenario, image_map, dt)
         builder.Connect(detector.GetOutputPort("features"), servo.GetInputPort("features"))
         builder.Connect(reference.GetOutputPort("desired_feature"), servo.GetInputPort("desired_feature"))
         builder.Connect(

@@ -76,10 +76,11 @@ def test_reference_path_passes_the_points_mid_slot():
     np.testing.assert_allclose(points_ref.GetOutputPort("desired_feature_rate").Eval(ctx), [0, 0])
 
 
-def test_short_heart_run_converges_and_writes_its_files(tmp_path):
+@pytest.mark.parametrize("controller", ["planar_map", "laser_ray"])
+def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     scenario = (
         "{heart_duration: 7.0, first_points: 6, approach_time: 1.0, calibration_offsets: [-0.01, 0.01],"
-        " calibration_settle: 0.6}"
+        f" calibration_settle: 0.6, controller: {controller}}}"
     )
     r = subprocess.run(
         [

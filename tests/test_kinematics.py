@@ -136,3 +136,21 @@ def test_plates_follow_the_arc(params):
 def test_bad_configurations_raise(params, q, message):
     with pytest.raises(ValueError, match=message):
         forward_kinematics(params, q)
+
+
+def test_laser_ray_point_and_jacobian_match_differences(params):
+    from ckm_drake.kinematics import ray_plane_jacobian, ray_plane_point
+
+    u = np.array([2.0, -1.0, -1.5, 0.5, 1.0, 2.0])
+    h = 0.85
+
+    def dot(x):
+        return ray_plane_point(forward_kinematics(params, x, Coordinates.BENDING, X_TE), h)
+
+    X, J = tool_jacobian(params, u, Coordinates.BENDING, X_TE)
+    d, Jd = ray_plane_jacobian(X, J, h)
+    assert d[2] == pytest.approx(h)
+    np.testing.assert_allclose(d, dot(u), atol=1e-15)
+    np.testing.assert_allclose(Jd, central_difference(dot, u), atol=1e-7)
+    with pytest.raises(ValueError, match="does not reach the plane"):
+        ray_plane_point(forward_kinematics(params, u, Coordinates.BENDING), 0.1)  # the plane is behind
