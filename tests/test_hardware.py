@@ -323,6 +323,29 @@ def test_teensy_systems_against_the_emulator(emulator, tmp_path):
         assert sink.clamped_count > 0
 
 
+def _dry_run_command(tmp_path, video, scenario: str) -> list[str]:
+    """`ckm heart --hardware` against a spawned emulator, a video file as the camera, one 42-point run."""
+    return [
+        sys.executable,
+        "-m",
+        "diagrams.cli",
+        "heart",
+        "--hardware",
+        "--port",
+        "emulator",
+        "--camera",
+        str(video),
+        "--points",
+        "42",
+        "--runs",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--scenario-text",
+        scenario,
+    ]
+
+
 def test_heart_dry_run_against_the_emulator(tmp_path):
     video = _video(tmp_path)
     scenario = (
@@ -330,26 +353,7 @@ def test_heart_dry_run_against_the_emulator(tmp_path):
         " calibration_settle: 0.3}"
     )
     r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "diagrams.cli",
-            "heart",
-            "--hardware",
-            "--port",
-            "emulator",
-            "--camera",
-            str(video),
-            "--points",
-            "42",
-            "--runs",
-            "1",
-            "--out",
-            str(tmp_path),
-            "--scenario-text",
-            scenario,
-            "--json",
-        ],
+        _dry_run_command(tmp_path, video, scenario) + ["--json"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -368,25 +372,7 @@ def test_ctrl_c_stops_the_robot_and_keeps_the_logs(tmp_path):
 
     video = _video(tmp_path)
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "diagrams.cli",
-            "heart",
-            "--hardware",
-            "--port",
-            "emulator",
-            "--camera",
-            str(video),
-            "--points",
-            "42",
-            "--runs",
-            "1",
-            "--out",
-            str(tmp_path),
-            "--scenario-text",
-            "{calibration_offsets: [-0.005, 0.005], calibration_settle: 0.3}",
-        ],
+        _dry_run_command(tmp_path, video, "{calibration_offsets: [-0.005, 0.005], calibration_settle: 0.3}"),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
