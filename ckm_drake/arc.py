@@ -58,26 +58,9 @@ def arc_to_bending(phi, kappa, length):
     return theta * np.cos(phi), theta * np.sin(phi), length
 
 
-def bending_to_arc(theta_x, theta_y, length):
-    """(theta_x, theta_y, l) -> (phi in [0, 2 pi), kappa >= 0, l). phi is 0 where the module is straight."""
-    theta_x, theta_y, length = (np.asarray(a, float) for a in (theta_x, theta_y, length))
-    phi = np.mod(np.arctan2(theta_y, theta_x), 2 * np.pi)
-    return phi, np.hypot(theta_x, theta_y) / length, length
-
-
 def arc_transform(phi, kappa, length):
     """Paper eq. 11: the 4x4 tip pose X_BE of one CKM from its arc parameters (phi, kappa, l)."""
     return bending_transform(*arc_to_bending(phi, kappa, length))
-
-
-def homogeneous(R, p):
-    """Stacks (R (..., 3, 3), p (..., 3)) into (..., 4, 4)."""
-    R = np.asarray(R, float)
-    T = np.zeros(R.shape[:-2] + (4, 4))
-    T[..., :3, :3] = R
-    T[..., :3, 3] = p
-    T[..., 3, 3] = 1.0
-    return T
 
 
 class UnreachableError(ValueError):

@@ -19,7 +19,6 @@ import numpy as np
 from ckm_drake.arc import UnreachableError
 from ckm_drake.kinematics import (
     Coordinates,
-    forward_kinematics,
     num_coordinates,
     paper_jacobian,
     paper_task,
@@ -301,8 +300,3 @@ def inverse_kinematics(
         + ("" if axis is None else f" with tool axis {axis.tolist()}")
         + f"; closest residual {best[0]:.4g} (tolerance {tolerance:g})"
     )
-
-
-def tip_position(params: RobotParams, u, X_TE=None):
-    """Convenience: the tool position [m] of bending coordinates u."""
-    return forward_kinematics(params, u, Coordinates.BENDING, X_TE)[:3, 3]

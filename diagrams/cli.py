@@ -142,6 +142,8 @@ def cmd_heart(args) -> None:
 
 
 def cmd_emulate_teensy(args) -> None:
+    import threading
+
     from hardware_interface.teensy_emulator import EmulatorConfig, PtyEmulator
 
     config = EmulatorConfig(
@@ -149,8 +151,29 @@ def cmd_emulate_teensy(args) -> None:
     )
     emulator = PtyEmulator(args.link, config)
     print(args.link, flush=True)  # the path to open, as the first line on stdout
+    server = threading.Thread(
+        target=emulator.serve, args=(args.duration,), kwargs={"unplug_at": args.unplug_at}
+    )
+    server.start()
     with contextlib.suppress(KeyboardInterrupt):
-        emulator.serve(args.duration, unplug_at=args.unplug_at)
+        while server.is_alive():
+            server.join(0.5)
+            if args.parent_pid and not _alive(args.parent_pid):
+                break  # whoever spawned us is gone: a dry run must not leave an emulator behind
+    emulator.stop()
+    server.join(5)
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def cmd_demo(args) -> None:
@@ -245,6 +268,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--unplug-at", dest="unplug_at", type=float, help="unplug (close the pty) after this many s"
     )
+    p.add_argument("--parent-pid", dest="parent_pid", type=int, help="exit when this process has exited")
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--jobs", type=int, default=2, help="heart runs in parallel processes (default 2)")

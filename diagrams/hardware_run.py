@@ -3,6 +3,7 @@ camera; faults cleared and the sliders homed before, disabled (stopped) after, a
 Ctrl-C. Each run in between enables the robot for its own duration (``Hardware.armed``)."""
 
 import contextlib
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -37,7 +38,16 @@ def hardware_session(port: str, camera: str, out_dir: str | Path):
         if port == "emulator":
             link_path = str((out / "teensy-emulator").resolve())
             emulator = subprocess.Popen(
-                [sys.executable, "-m", "diagrams.cli", "emulate-teensy", "--link", link_path],
+                [
+                    sys.executable,
+                    "-m",
+                    "diagrams.cli",
+                    "emulate-teensy",
+                    "--link",
+                    link_path,
+                    "--parent-pid",
+                    str(os.getpid()),
+                ],
                 stdout=subprocess.PIPE,
                 text=True,
             )

@@ -368,11 +368,14 @@ def test_heart_dry_run_against_the_emulator(tmp_path):
 
 
 def test_ctrl_c_stops_the_robot_and_keeps_the_logs(tmp_path):
+    import contextlib
+    import os
     import signal
 
     video = _video(tmp_path)
     proc = subprocess.Popen(
         _dry_run_command(tmp_path, video, "{calibration_offsets: [-0.005, 0.005], calibration_settle: 0.3}"),
+        start_new_session=True,  # its own process group, so that the clean-up below reaches the emulator too
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -381,8 +384,12 @@ def test_ctrl_c_stops_the_robot_and_keeps_the_logs(tmp_path):
     csv_path = tmp_path / "heart_42_run1.csv"
     while not (csv_path.exists() and csv_path.stat().st_size > 500) and time.monotonic() < deadline:
         time.sleep(0.2)  # wait until the heart run is under way
-    proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=30)
+    try:
+        proc.send_signal(signal.SIGINT)  # to ckm alone, as a terminal's Ctrl-C reaches the foreground job
+        proc.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)  # nothing of a failed run stays behind
     assert proc.returncode != 0
     log = (tmp_path / "teensy.log").read_text()
     assert log.rstrip().splitlines()[-1].split()[1] == "close"
