@@ -82,6 +82,13 @@ _SLIDER_COLOR = np.array([0.2, 0.4, 0.8, 1.0])
 TOOL_FRAMES = ("laser", "camera", "gripper")
 
 
+def tool_offset(params: "PlantParams") -> np.ndarray:
+    """X_TE (4x4) of the tool frames on the tip: above the payload's centre by as much again."""
+    X_TE = np.eye(4)
+    X_TE[2, 3] = 2 * params.payload_offset
+    return X_TE
+
+
 @dataclasses.dataclass
 class CkmPlant:
     """What the builder made: the plant and the indices the systems need."""
@@ -270,7 +277,7 @@ def _add_backbone(plant, instance, robot: RobotParams, params: PlantParams) -> l
     plant.WeldFrames(tip_frame, payload.body_frame(), RigidTransform([0, 0, params.payload_offset]))
     _add_visual(plant, payload, RigidTransform(), Box(0.02, 0.02, 0.04), "payload", _SLIDER_COLOR)
     for name in TOOL_FRAMES:
-        plant.AddFrame(FixedOffsetFrame(name, tip_frame, RigidTransform([0, 0, 2 * params.payload_offset])))
+        plant.AddFrame(FixedOffsetFrame(name, tip_frame, RigidTransform(tool_offset(params))))
     return bending_joints
 
 

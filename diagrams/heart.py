@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.geometry import (
     Meshcat,
@@ -31,9 +32,9 @@ from pydrake.systems.primitives import ConstantVectorSource
 from ckm_drake.heart import PAPER_TABLE4, POINT_COUNTS, centred_heart, tracking_metrics
 from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics
 from ckm_drake.params import RobotParams
-from ckm_drake.plant import PlantParams
+from ckm_drake.plant import PlantParams, tool_offset
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
-from ckm_drake.servo import Gain, ImageToRobotMap, fit_image_to_robot_map
+from ckm_drake.servo import FeatureMeasurement, Gain, ImageToRobotMap, fit_image_to_robot_map
 from diagrams.hardware_station import make_hardware_station
 from diagrams.sim_station import make_sim_station
 from systems.cable_mapper import CableMapper
@@ -104,10 +105,6 @@ class _FrameLogger(LeafSystem):
 
     def __init__(self, period: float, offset: float, intrinsics, camera_pose: RigidTransform, sink):
         super().__init__()
-        from pydrake.common.value import AbstractValue
-
-        from ckm_drake.servo import FeatureMeasurement
-
         self._sink = sink
         self._intrinsics = intrinsics
         self._X_CW = camera_pose.inverse()
@@ -154,15 +151,15 @@ LOG_COLUMNS = [
 ]
 
 
-def _laser_height(scenario: HeartScenario) -> float:
-    X_TE = _laser_offset(scenario)
-    return float((forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ X_TE)[2, 3])
-
-
 def _laser_offset(scenario: HeartScenario) -> np.ndarray:
-    X_TE = np.eye(4)
-    X_TE[2, 3] = 2 * scenario.plant.payload_offset  # the plant's "laser" frame
-    return X_TE
+    """X_TE of the plant's "laser" frame."""
+    return tool_offset(scenario.plant)
+
+
+def _screen_height(scenario: HeartScenario) -> float:
+    """Height of the screen: laser_to_screen above the straight robot's laser [m]."""
+    X_WE = forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ _laser_offset(scenario)
+    return float(X_WE[2, 3]) + scenario.laser_to_screen
 
 
 @dataclasses.dataclass
@@ -204,7 +201,7 @@ def _station(scenario: HeartScenario, seed: int, meshcat: Meshcat | None, hardwa
             camera_period=1.0 / scenario.camera.fps,
         )
         return diagram, scenario.camera
-    screen_height = _laser_height(scenario) + scenario.laser_to_screen
+    screen_height = _screen_height(scenario)
     cam = dataclasses.replace(
         scenario.camera, seed=seed, xyz=[0.0, 0.0, screen_height + scenario.camera_to_screen]
     )
@@ -225,7 +222,7 @@ def _controller(builder: DiagramBuilder, scenario: HeartScenario, image_map: Ima
     if scenario.controller == "planar_map":
         config, size, gain = ResolvedRateConfig(task=Task.PAPER, rows=[0, 1, 3, 4]), 4, 0.0
     elif scenario.controller == "laser_ray":
-        height = _laser_height(scenario) + scenario.laser_to_screen
+        height = _screen_height(scenario)
         config, size, gain = (
             ResolvedRateConfig(task=Task.LASER_DOT, plane_height=height),
             2,
