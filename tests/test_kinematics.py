@@ -90,6 +90,9 @@ def test_jacobians_arc_coordinates_match_differences(u):
     np.testing.assert_allclose(J[3:], _rotation_rate(p, q, Coordinates.ARC, X_TE), atol=1e-7)
     _, Jp = paper_jacobian(p, q, Coordinates.ARC, X_TE)
     fd_p = central_difference(lambda x: paper_task(forward_kinematics(p, x, Coordinates.ARC, X_TE)), q)
+    # The tangent angles are atan2 values: a difference across their +/-pi cut is off by 2 pi / 2h.
+    h = 1e-6
+    fd_p[3:] = np.angle(np.exp(1j * fd_p[3:] * 2 * h)) / (2 * h)
     np.testing.assert_allclose(Jp, fd_p, atol=1e-7)
 
 
