@@ -4,8 +4,10 @@ Ctrl-C. Each run in between enables the robot for its own duration (``Hardware.a
 
 import contextlib
 import os
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 from diagrams.heart import Hardware
@@ -65,12 +67,33 @@ def hardware_session(port: str, camera: str, out_dir: str | Path):
             link.command(command)  # each run enables the robot for itself (Hardware.armed)
         yield Hardware(link, cam)
     finally:
-        if link is not None:
-            with contextlib.suppress(Exception):
-                link.command(Command.DISABLE)  # stops the sliders where they are
-            link.close()
-        if cam is not None:
-            cam.stop()
-        if emulator is not None:
-            emulator.terminate()
-            emulator.wait(timeout=5)
+        with _sigint_deferred():  # a second Ctrl-C must not cut the clean-up short
+            if link is not None:
+                with contextlib.suppress(Exception):
+                    link.command(Command.DISABLE)  # stops the sliders where they are
+                link.close()
+            if cam is not None:
+                cam.stop()
+            if emulator is not None:
+                emulator.terminate()
+                try:
+                    emulator.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    emulator.kill()
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Holds SIGINT back for the block (in the main thread; elsewhere it is not delivered anyway) and
+    raises the KeyboardInterrupt after it, unless one is already on its way."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed = []
+    previous = signal.signal(signal.SIGINT, lambda *_: pressed.append(True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed and not isinstance(sys.exc_info()[1], KeyboardInterrupt):
+        raise KeyboardInterrupt

@@ -4,6 +4,7 @@ No pydrake here: the Drake side (``systems/camera_source.py``) polls ``latest()`
 ``time.monotonic()`` seconds at the moment a frame was read.
 """
 
+import atexit
 import dataclasses
 import threading
 import time
@@ -74,8 +75,12 @@ class _GrabberThread:
         self._status = "ok"
         self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
+        # A daemon thread still inside the driver's C++ when the interpreter exits aborts the process
+        # ("exception not rethrown") or hangs it; a camera left running is stopped before that.
+        atexit.register(self.stop)
 
     def stop(self) -> None:
+        atexit.unregister(self.stop)
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)

@@ -41,8 +41,11 @@ class EmulatorConfig:
     """Slider speed limit [m/s]."""
     max_acceleration: float = 2.0
     """Slider acceleration limit [m/s^2]."""
-    rate_margin: float = 1.5
-    """Set-points implying more than margin x max_velocity since the previous one are refused."""
+    max_jump: float = 0.02
+    """A set-point farther than this from a slider's measured position is refused (TOO_FAST) [m]: the PC
+    jumped instead of streaming a trajectory. Measured from where the slider is, not from the arrival time of
+    the previous set-point, because a PC catching up after a stall sends set-points milliseconds apart that
+    are 10 ms apart in content; the speed itself is limited by the motion profile."""
     valve_delay: float = 0.05
     """Time for the pneumatic valve to switch [s]."""
     watchdog: float = 0.25
@@ -75,7 +78,6 @@ class TeensyDevice:
         self.valve_open = False
         self._valve_switch_at = None
         self.applied_sequence = 0
-        self._last_setpoint_time = None
         self._last_valid = None
         self._last_command: tuple[int, bytes] | None = None
         self._status_sequence = 0
@@ -114,7 +116,6 @@ class TeensyDevice:
             if not self.homed:
                 return self._reply(msg, MsgType.NAK, bytes([cmd, NakReason.NOT_HOMED]))
             self.enabled = True
-            self._last_setpoint_time = None
         elif cmd is Command.DISABLE:
             self.enabled = False
             self._stop()
@@ -144,14 +145,11 @@ class TeensyDevice:
         if any(abs(p) > self.config.travel + 1e-9 for p in sp.positions):
             self.faults |= Fault.OUT_OF_TRAVEL
             return
-        if self._last_setpoint_time is not None:
-            dt = max(now - self._last_setpoint_time, self.config.tick)
-            step = max(abs(p - t) for p, t in zip(sp.positions, self.targets, strict=True))
-            if step > self.config.rate_margin * self.config.max_velocity * dt + 1e-4:
-                self.faults |= Fault.TOO_FAST
-                return
+        jump = max(abs(p - x) for p, x in zip(sp.positions, self.positions, strict=True))
+        if jump > self.config.max_jump + 1e-9:
+            self.faults |= Fault.TOO_FAST
+            return
         self.targets = list(sp.positions)
-        self._last_setpoint_time = now
         self.applied_sequence = msg.sequence
         self.applied_setpoints.append((now, msg.sequence))
         if sp.valve != self.valve_command:

@@ -3,6 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from hardware_interface.protocol import Fault
 from hardware_interface.teensy_link import TeensyLink
 
 
@@ -18,11 +19,14 @@ class TeensySource(LeafSystem):
         - link_ok
 
     ``slider_status``: the measured slider positions [m] (9). ``faults``: the device's fault bits.
-    ``link_ok``: 1 while status frames younger than ``max_age`` [s] arrive and no fault is latched, else
-    0 (a lost link or a fault: the controller must stop).
+    ``link_ok``: 1 while status frames younger than ``max_age`` [s] arrive, the device is enabled and no
+    WATCHDOG or ESTOP fault is latched, else 0 (a lost link or a stopped robot: the run must stop). A refused
+    set-point (OUT_OF_TRAVEL, TOO_FAST) clears at the next accepted one; it shows in ``faults`` only.
+    ``max_age`` is twice the device's watchdog time: a PC that stalls for less than that is caught by the
+    device itself, and a status merely delayed by a busy PC does not end the run.
     """
 
-    def __init__(self, link: TeensyLink, *, period: float = 0.01, max_age: float = 0.1):
+    def __init__(self, link: TeensyLink, *, period: float = 0.01, max_age: float = 0.5):
         super().__init__()
         if not period > 0:
             raise ValueError(f"period = {period}; allowed: > 0 s")
@@ -40,5 +44,10 @@ class TeensySource(LeafSystem):
         if status is not None:
             state.get_mutable_vector(self._positions).SetFromVector(np.asarray(status.positions))
             state.get_mutable_vector(self._faults).SetFromVector([float(status.faults)])
-        ok = status is not None and age <= self._max_age and status.faults == 0 and status.enabled
+        ok = (
+            status is not None
+            and age <= self._max_age
+            and status.enabled
+            and not status.faults & (Fault.WATCHDOG | Fault.ESTOP)
+        )
         state.get_mutable_vector(self._ok).SetFromVector([1.0 if ok else 0.0])

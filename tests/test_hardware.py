@@ -25,7 +25,7 @@ from hardware_interface.protocol import (
     decode,
     encode,
 )
-from hardware_interface.teensy_emulator import EmulatorConfig, PtyEmulator
+from hardware_interface.teensy_emulator import EmulatorConfig, PtyEmulator, TeensyDevice
 from hardware_interface.teensy_link import CommandRefusedError, LinkError, TeensyLink
 
 # --- protocol -------------------------------------------------------------------------------------------
@@ -142,6 +142,48 @@ def test_setpoint_outside_travel_is_refused(emulator, tmp_path):
         stream(link, np.full(9, 0.05), 0.1)
         status = wait_status(link, lambda s: s.faults & Fault.OUT_OF_TRAVEL)
         assert max(abs(p) for p in status.positions) == 0.0
+
+
+def test_device_refuses_jumps_but_not_a_catch_up_after_a_stall():
+    """TOO_FAST is about distance from where a slider is: a PC that stalled and now sends 10 ms of
+    trajectory per millisecond is followed (at the profile's speed); a jump of more than max_jump is not."""
+    device = TeensyDevice(EmulatorConfig())
+    seq, now = 0, 0.0
+
+    def send(payload, msg_type=MsgType.SETPOINT):
+        nonlocal seq
+        seq += 1
+        return device.receive(encode(msg_type, seq, payload), now)
+
+    def run_for(seconds):
+        nonlocal now
+        for _ in range(round(seconds / device.config.tick)):
+            now += device.config.tick
+            device.step(now, device.config.tick)
+
+    for command in (Command.HOME, Command.ENABLE):
+        send(bytes([command]), MsgType.COMMAND)
+    speed = 0.05  # [m/s], below the 0.08 m/s limit
+    for k in range(1, 31):  # 0.3 s of a ramp, streamed on time
+        send(Setpoint((speed * 0.01 * k,) * 9).pack())
+        run_for(0.01)
+    run_for(0.12)  # the PC stalls for 120 ms (inside the 250 ms watchdog) ...
+    for k in range(31, 44):  # ... and catches up: 130 ms of trajectory, one set-point per millisecond
+        send(Setpoint((speed * 0.01 * k,) * 9).pack())
+        run_for(0.001)
+        assert device.faults == Fault.NONE and device.applied_sequence == seq
+    run_for(0.2)  # nothing sent: under the watchdog time
+    np.testing.assert_allclose(device.positions, speed * 0.43, atol=1e-9)
+    max_jump = device.config.max_jump
+    send(Setpoint((speed * 0.43 - 1.5 * max_jump,) * 9).pack())  # a jump: refused, the slider stays
+    assert device.faults & Fault.TOO_FAST and device.applied_sequence == seq - 1
+    run_for(0.1)
+    np.testing.assert_allclose(device.positions, speed * 0.43, atol=1e-9)
+    send(Setpoint((speed * 0.43 - 0.5 * max_jump,) * 9).pack())  # within max_jump: accepted ...
+    assert device.faults == Fault.NONE
+    run_for(0.05)
+    assert max(abs(v) for v in device.velocities) <= device.config.max_velocity + 1e-12  # ... at the limit
+    assert device.positions[0] > speed * 0.43 - 0.5 * max_jump
 
 
 def test_garbage_and_corrupted_frames_are_counted_and_survived(emulator, tmp_path):
@@ -321,6 +363,12 @@ def test_teensy_systems_against_the_emulator(emulator, tmp_path):
         diagram.GetInputPort("setpoints").FixValue(ctx, np.full(9, 0.2))  # far outside travel: clamped
         sim.AdvanceTo(1.2)
         assert sink.clamped_count > 0
+        held = diagram.GetOutputPort("status").Eval(ctx).copy()
+        diagram.GetInputPort("setpoints").FixValue(ctx, np.full(9, -0.025))  # a jump: refused by the device
+        sim.AdvanceTo(1.4)
+        assert int(source.GetOutputPort("faults").Eval(source.GetMyContextFromRoot(ctx))[0]) & Fault.TOO_FAST
+        np.testing.assert_allclose(diagram.GetOutputPort("status").Eval(ctx), held, atol=1e-6)
+        assert diagram.GetOutputPort("ok").Eval(ctx)[0] == 1.0  # a refused set-point does not end the run
 
 
 def _dry_run_command(tmp_path, video, scenario: str) -> list[str]:
