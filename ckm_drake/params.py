@@ -102,9 +102,9 @@ def validate_robot_params(params: RobotParams) -> None:
     if len(params.connector_turns_deg) != len(params.connector_lengths):
         raise ValueError("RobotParams.connector_turns_deg must have one entry per connector")
     for i, m in enumerate(params.modules):
-        _positive(f"modules[{i}].length", m.length)
-        _positive(f"modules[{i}].cable_offset", m.cable_offset)
-        _positive(f"modules[{i}].plate_radius", m.plate_radius)
+        require_positive(f"modules[{i}].length", m.length)
+        require_positive(f"modules[{i}].cable_offset", m.cable_offset)
+        require_positive(f"modules[{i}].plate_radius", m.plate_radius)
         if m.cable_offset >= m.plate_radius:
             raise ValueError(
                 f"modules[{i}].cable_offset = {m.cable_offset} m must be less than "
@@ -120,7 +120,7 @@ def validate_robot_params(params: RobotParams) -> None:
     lim = params.limits
     if not 0 < lim.max_bending_deg <= 180:
         raise ValueError(f"limits.max_bending_deg = {lim.max_bending_deg}; allowed: (0, 180]")
-    _positive("limits.spring_travel", lim.spring_travel)
+    require_positive("limits.spring_travel", lim.spring_travel)
     if not 0 < lim.min_length < lim.max_length:
         raise ValueError(
             f"limits.min_length = {lim.min_length}, max_length = {lim.max_length}; "
@@ -128,9 +128,10 @@ def validate_robot_params(params: RobotParams) -> None:
         )
 
 
-def _positive(name: str, value: float) -> None:
+def require_positive(name: str, value: float, unit: str = "") -> None:
+    """Raises ValueError naming ``name`` and its value unless it is a finite number > 0 [``unit``]."""
     if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} = {value}; allowed: a finite number > 0")
+        raise ValueError(f"{name} = {value}; allowed: a finite number > 0{' ' + unit if unit else ''}")
 
 
 def load_robot_params(path: str | Path) -> RobotParams:

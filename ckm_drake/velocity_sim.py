@@ -21,7 +21,7 @@ import dataclasses
 import numpy as np
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics
-from ckm_drake.params import RobotParams
+from ckm_drake.params import RobotParams, require_positive
 from ckm_drake.resolved_rates import ResolvedRateConfig, ResolvedRates, Task
 
 PAPER_START_Q = np.array([0.0, 3.0, 0.170, np.pi / 2, 2.0, 0.170, np.pi / 2, 1.0, 0.170])
@@ -92,8 +92,7 @@ def run_velocity_kinematics(
     if task not in ("paper", "position"):
         raise ValueError(f"task = {task!r}; allowed: 'paper' (position and tangent angles), 'position'")
     for name, value in (("speed", speed), ("duration", duration), ("dt", dt)):
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{name} = {value}; allowed: a finite number > 0")
+        require_positive(name, value)
     if mode == "paper":
         coords, q, gain = Coordinates.ARC, np.array(q_start, float), 0.0
     else:

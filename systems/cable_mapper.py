@@ -5,7 +5,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ckm_drake.cables import robot_cable_lengths, slider_displacements
 from ckm_drake.kinematics import Coordinates, to_local
-from ckm_drake.params import RobotParams
+from ckm_drake.params import RobotParams, require_positive
 
 
 class CableMapper(LeafSystem):
@@ -38,8 +38,7 @@ class CableMapper(LeafSystem):
     ):
         super().__init__()
         for name, value in (("period", period), ("travel", travel), ("max_rate", max_rate)):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} = {value}; allowed: a finite number > 0")
+            require_positive(name, value)
         self._robot = robot
         self._travel = travel
         self._max_step = max_rate * period

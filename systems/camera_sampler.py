@@ -4,6 +4,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from ckm_drake.params import require_positive
+
 
 class CameraSampler(LeafSystem):
     """Samples ``rgb_image`` every ``period`` seconds (rendering it then) and holds it with its time.
@@ -22,8 +24,7 @@ class CameraSampler(LeafSystem):
 
     def __init__(self, period: float):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._input = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareDiscreteState([-1.0])

@@ -8,6 +8,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from ckm_drake.images import rgb_to_image
+from ckm_drake.params import require_positive
 
 
 class CameraSource(LeafSystem):
@@ -29,8 +30,7 @@ class CameraSource(LeafSystem):
 
     def __init__(self, driver, *, period: float = 1 / 30, max_age: float = 0.5):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._driver = driver
         self._max_age = max_age
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageRgba8U()))

@@ -4,6 +4,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.params import require_positive
 from ckm_drake.servo import FeatureMeasurement, Gain, ImageToRobotMap
 
 
@@ -43,8 +44,7 @@ class EyeToHandServo(LeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._map = image_map
         self._gain = gain
         self._max_age = max_age

@@ -4,6 +4,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.params import require_positive
 from ckm_drake.servo import FeatureMeasurement, IbvsLaw, ServoError
 
 
@@ -31,8 +32,7 @@ class IbvsServo(LeafSystem):
 
     def __init__(self, law: IbvsLaw, num_points: int, period: float = 1 / 30, max_age: float = 0.2):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._law = law
         self._n = num_points
         self._max_age = max_age

@@ -7,6 +7,7 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from ckm_drake.images import image_to_rgb
 from ckm_drake.laser_dot import LaserDotConfig, detect_laser_dot
+from ckm_drake.params import require_positive
 from ckm_drake.servo import FeatureMeasurement
 
 
@@ -30,8 +31,7 @@ class LaserDotDetector(LeafSystem):
 
     def __init__(self, period: float = 1 / 30, config: LaserDotConfig | None = None, offset: float = 0.0):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._config = config or LaserDotConfig()
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareVectorInputPort("image_time", 1)

@@ -3,6 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.params import require_positive
 from hardware_interface.teensy_link import TeensyLink
 
 
@@ -23,8 +24,7 @@ class TeensySink(LeafSystem):
 
     def __init__(self, link: TeensyLink, *, period: float = 0.01, travel: float = 0.030):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._link, self._travel = link, travel
         self.clamped_count = 0  # an I/O counter, read by the run's log
         self._setpoints = self.DeclareVectorInputPort("slider_setpoints", 9)

@@ -3,6 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.params import require_positive
 from hardware_interface.protocol import Fault
 from hardware_interface.teensy_link import TeensyLink
 
@@ -28,8 +29,7 @@ class TeensySource(LeafSystem):
 
     def __init__(self, link: TeensyLink, *, period: float = 0.01, max_age: float = 0.5):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._link, self._max_age = link, max_age
         self._positions = self.DeclareDiscreteState(9)
         self._faults = self.DeclareDiscreteState(1)

@@ -4,7 +4,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ckm_drake.kinematics import Coordinates, bending_to_arc_config, num_coordinates
-from ckm_drake.params import RobotParams
+from ckm_drake.params import RobotParams, require_positive
 from ckm_drake.resolved_rates import ResolvedRateConfig, ResolvedRates, Task
 
 
@@ -46,8 +46,7 @@ class VelocityKinematics(LeafSystem):
         q_rest=None,
     ):
         super().__init__()
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         config = config or ResolvedRateConfig(task=task)
         config.task = task
         self._rr = ResolvedRates(robot, coords, config, X_TE)

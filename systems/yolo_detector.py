@@ -9,6 +9,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from ckm_drake.images import image_to_rgb
+from ckm_drake.params import require_positive
 from ckm_drake.servo import FeatureMeasurement
 from ckm_drake.yolo import Detection, YoloModel, tracking_point
 
@@ -79,8 +80,7 @@ class YoloDetector(LeafSystem):
         model.class_id(target_class)  # raises for an unknown class name
         if mode not in ("sync", "thread"):
             raise ValueError(f"mode = {mode!r}; allowed: 'sync', 'thread'")
-        if not period > 0:
-            raise ValueError(f"period = {period}; allowed: > 0 s")
+        require_positive("period", period, "s")
         self._model, self._target, self._mode = model, target_class, mode
         self._worker = _Worker(model) if mode == "thread" else None
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
