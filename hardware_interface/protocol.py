@@ -39,7 +39,7 @@ class Fault(enum.IntFlag):
     WATCHDOG = 1  # no valid frame for the watchdog time: sliders stopped, latched until CLEAR_FAULT
     ESTOP = 2
     OUT_OF_TRAVEL = 4  # a set-point outside travel was refused
-    TOO_FAST = 8  # a set-point beyond the rate limit was refused
+    TOO_FAST = 8  # a set-point farther than max_jump from the slider was refused (a jump)
     NOT_HOMED = 16
 
 

@@ -4,7 +4,8 @@ It plays the firmware's part: 9 sliders that move towards their set-points with 
 acceleration inside their travel, the air valve with a switching delay, stateful commands with ACK/NAK
 and de-duplication by sequence number, a watchdog that stops every slider when no valid frame has come for
 250 ms (the fault stays latched until CLEAR_FAULT), and status frames streamed at 100 Hz with their own
-sequence numbers. Set-points outside travel or faster than the rate limit are refused and flagged.
+sequence numbers. Set-points outside travel or more than ``max_jump`` from where a slider is are refused
+and flagged.
 
 Faults can be injected to test the PC side: dropped or corrupted frames, delayed replies, a stalled
 device (stops reading) and an unplug (the pty closes; a new one appears behind the same link path).

@@ -18,8 +18,9 @@ class TeensySink(LeafSystem):
         - valve (optional)
 
     ``slider_setpoints`` [m] (9), ``valve``: > 0.5 opens the gripper's air valve. The device refuses
-    set-points outside its travel or faster than its rate limit; clamping here keeps a bad command from
-    getting that far. Nothing is sent before ``start_time`` (the robot is enabled by the caller).
+    set-points outside its travel or more than 20 mm from where a slider is (a jump); the travel clamp here
+    keeps an out-of-range command from getting that far, and the CableMapper upstream limits the rate. The
+    robot is enabled by the caller; set-points sent while it is disabled are ignored by the device.
     """
 
     def __init__(self, link: TeensyLink, *, period: float = 0.01, travel: float = 0.030):
