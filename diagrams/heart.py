@@ -156,10 +156,15 @@ def _laser_offset(scenario: HeartScenario) -> np.ndarray:
     return tool_offset(scenario.plant)
 
 
+def _straight_laser(scenario: HeartScenario) -> np.ndarray:
+    """p_WE: where the laser sits on the straight robot [m]."""
+    X_WE = forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ _laser_offset(scenario)
+    return X_WE[:3, 3]
+
+
 def _screen_height(scenario: HeartScenario) -> float:
     """Height of the screen: laser_to_screen above the straight robot's laser [m]."""
-    X_WE = forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ _laser_offset(scenario)
-    return float(X_WE[2, 3]) + scenario.laser_to_screen
+    return float(_straight_laser(scenario)[2]) + scenario.laser_to_screen
 
 
 @dataclasses.dataclass
@@ -335,7 +340,7 @@ def calibrate(scenario: HeartScenario, progress=None, hardware: Hardware | None 
     ctx = rig.simulator.get_mutable_context()
     port = rig.diagram.GetInputPort("arc_command")
     laser = _laser_offset(scenario)
-    p0 = (forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ laser)[:3, 3]
+    p0 = _straight_laser(scenario)
     grid = [(dx, dy) for dx in scenario.calibration_offsets for dy in scenario.calibration_offsets]
     arcs, u = [], np.zeros(6)
     for dx, dy in grid:  # all poses first: on the robot the diagram must not pause between them
