@@ -54,7 +54,7 @@ def main() -> None:
         s.GetInputPort("depths").FixValue(c, np.full(4, 0.5))
 
     def fix_vk(s, c):
-        s.GetInputPort("V_WE").FixValue(c, [0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
+        s.GetInputPort("task_velocity").FixValue(c, [0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
 
     def fix_mapper(s, c):
         s.GetInputPort("arc_parameters").FixValue(c, PAPER_START_Q)
@@ -84,7 +84,7 @@ def main() -> None:
     builder.Connect(ibvs.GetOutputPort("V_C"), to_base.GetInputPort("V_C"))
     builder.Connect(vk.GetOutputPort("arc_parameters"), fk.get_input_port())
     builder.Connect(fk.get_output_port(), to_base.GetInputPort("X_WT"))
-    builder.Connect(to_base.get_output_port(), vk.GetInputPort("V_WE"))
+    builder.Connect(to_base.get_output_port(), vk.GetInputPort("task_velocity"))
     builder.Connect(vk.GetOutputPort("arc_parameters"), mapper.get_input_port())
     for name in ("features", "desired_features", "depths"):
         builder.ExportInput(ibvs.GetInputPort(name), name)

@@ -13,7 +13,9 @@ import numpy as np
 
 from ckm_drake.heart import centred_heart
 from ckm_drake.servo import ImageToRobotMap
-from diagrams.heart import _build, load_scenario
+from diagrams.experiments.heart.experiment import build
+from diagrams.experiments.heart.scenario import load_scenario
+from diagrams.runner import make_simulator
 
 PARTS = {
     "rendering": ["camera_sampler.py"],
@@ -29,6 +31,7 @@ PARTS = {
         "limits.py",
         "heart_reference.py",
         "slider_actuation.py",
+        "slider_state_estimator.py",
     ],
 }
 
@@ -44,16 +47,17 @@ def main() -> None:
     image_map = ImageToRobotMap(np.diag([3.33e-4, -3.33e-4]), np.array([-0.1064, 0.0797]))
     points = centred_heart(args.points, (intr.cx, intr.cy))
 
-    def fresh_rig():
-        rig = _build(scenario, seed=0, image_map=image_map, points=points, sink=lambda row: None)
-        rig.simulator.AdvanceTo(0.05)  # the first render (the renderer's set-up) outside the timing
-        return rig
+    def fresh_simulator():
+        diagram, _ = build(scenario, seed=0, image_map=image_map, points=points, sink=lambda row: None)
+        simulator = make_simulator(diagram, on_hardware=False)
+        simulator.AdvanceTo(0.05)  # the first render (the renderer's set-up) outside the timing
+        return simulator
 
-    rig = fresh_rig()
+    simulator = fresh_simulator()
     profile = cProfile.Profile()
     t = time.perf_counter()
     profile.enable()
-    rig.simulator.AdvanceTo(0.05 + args.duration)
+    simulator.AdvanceTo(0.05 + args.duration)
     profile.disable()
     wall = time.perf_counter() - t
     stats = pstats.Stats(profile).stats
@@ -75,9 +79,9 @@ def main() -> None:
         f"  {'plant+rest':12s} {rest:6.2f} s  {100 * rest / profiled:5.1f} %  (MultibodyPlant/SAP step, "
         "SceneGraph, framework)"
     )
-    rig2 = fresh_rig()
+    simulator = fresh_simulator()
     t = time.perf_counter()
-    rig2.simulator.AdvanceTo(0.05 + args.duration)
+    simulator.AdvanceTo(0.05 + args.duration)
     wall = time.perf_counter() - t
     print(f"without the profiler: {wall:.1f} s wall, real-time factor {args.duration / wall:.2f}")
 

@@ -15,7 +15,7 @@ from ckm_drake.kinematics import Coordinates, arc_to_bending_config, to_local
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
 from ckm_drake.velocity_sim import PAPER_START_Q
-from diagrams.sim_station import add_sim_station
+from diagrams.stations.sim import add_sim_station
 
 ROBOT = RobotParams()
 U = arc_to_bending_config(ROBOT, PAPER_START_Q)

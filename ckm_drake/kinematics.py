@@ -46,8 +46,9 @@ def _check_config(params: RobotParams, q, coords: Coordinates) -> np.ndarray:
     return q
 
 
-def to_local(params: RobotParams, q, coords: Coordinates) -> np.ndarray:
-    """Per-module (theta_x, theta_y, l), shape (..., modules, 3)."""
+def to_local(params: RobotParams, q, coords: Coordinates, signed_kappa: bool = False) -> np.ndarray:
+    """Per-module (theta_x, theta_y, l), shape (..., modules, 3). ``signed_kappa`` takes kappa < 0 as the
+    arc bent the other way (an integrator's trial step across the straight pose) instead of refusing it."""
     q = _check_config(params, q, coords)
     M = params.num_modules
     if coords is Coordinates.ARC:
@@ -55,7 +56,7 @@ def to_local(params: RobotParams, q, coords: Coordinates) -> np.ndarray:
         phi, kappa, length = a[..., 0], a[..., 1], a[..., 2]
         if np.any(length <= 0):
             raise ValueError(f"arc lengths l must be > 0; got {length.tolist()}")
-        if np.any(kappa < 0):
+        if not signed_kappa and np.any(kappa < 0):
             raise ValueError(f"curvatures kappa must be >= 0 (paper Table 2); got {kappa.tolist()}")
         theta = kappa * length
         local = np.empty(a.shape)
@@ -86,6 +87,17 @@ def from_local(params: RobotParams, local, coords: Coordinates) -> np.ndarray:
 def arc_to_bending_config(params: RobotParams, q_arc) -> np.ndarray:
     """The paper's 9 arc parameters -> the 6 bending coordinates (lengths dropped)."""
     return from_local(params, to_local(params, q_arc, Coordinates.ARC), Coordinates.BENDING)
+
+
+def canonical_arc_config(q_arc) -> np.ndarray:
+    """The same arcs with every kappa >= 0: (phi, -kappa, l) is (phi + pi, kappa, l), which an integration
+    that passes a module through straight produces."""
+    q = np.array(q_arc, float)
+    a = q.reshape(q.shape[:-1] + (-1, 3))
+    flip = a[..., 1] < 0
+    a[..., 1] = np.abs(a[..., 1])
+    a[..., 0] = np.where(flip, np.mod(a[..., 0] + np.pi, 2 * np.pi), a[..., 0])
+    return q
 
 
 def bending_to_arc_config(params: RobotParams, u) -> np.ndarray:
@@ -213,16 +225,26 @@ def paper_task(X_WE):
     return np.concatenate([X_WE[..., :3, 3], tangent_angles(X_WE[..., :3, :3])], -1)
 
 
+def ray_plane_intersection(p_WE, t_W, height: float) -> np.ndarray:
+    """Where the ray from p_WE along t_W meets the horizontal plane z = height, (x, y, z) in W; NaN where
+    it misses (the ray is parallel to the plane or points away from it)."""
+    p_WE, t_W = np.asarray(p_WE, float), np.asarray(t_W, float)
+    tz = t_W[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(tz > 1e-9, (height - p_WE[..., 2]) / np.where(tz > 1e-9, tz, 1.0), np.nan)
+    s = np.where(s > 0, s, np.nan)
+    return p_WE + s[..., None] * t_W
+
+
 def ray_plane_point(X_WE, height: float) -> np.ndarray:
     """Where the tool's +z ray (a laser beam) meets the horizontal plane z = height, (x, y, z) in W."""
     X_WE = np.asarray(X_WE)
-    p, t = X_WE[..., :3, 3], X_WE[..., :3, 2]
-    s = (height - p[..., 2]) / t[..., 2]
-    if np.any(t[..., 2] <= 1e-9) or np.any(s <= 0):
+    d = ray_plane_intersection(X_WE[..., :3, 3], X_WE[..., :3, 2], height)
+    if np.any(np.isnan(d)):
         raise ValueError(
             f"the tool's +z ray does not reach the plane z = {height} m (it points away from it)"
         )
-    return p + s[..., None] * t
+    return d
 
 
 def ray_plane_jacobian(X_WE, J, height: float):

@@ -88,7 +88,7 @@ class Limits:
 
     def gradients(self, q) -> np.ndarray:
         """dc/dq for every constraint, shape (K, n), at one configuration q."""
-        local = to_local(self.params, q, self.coords)
+        local = to_local(self.params, q, self.coords, signed_kappa=True)
         C = coordinate_map(self.params, local, self.coords)  # (M, 3, k)
         M, k = C.shape[0], C.shape[-1]
         G_local = np.zeros((M + len(self._A), 3 * M))
@@ -106,7 +106,7 @@ class Limits:
             q = np.asarray(q, float)
             bend = (q * q * self._lengths_sq).reshape(-1, 2).sum(-1) - self._theta_max**2
             return np.concatenate([bend, self._A_u @ q + self._b_u])
-        return self.values(to_local(self.params, q, self.coords))
+        return self.values(to_local(self.params, q, self.coords, signed_kappa=True))
 
     def is_feasible(self, q, tol: float = 1e-12) -> bool:
         return bool(np.all(self.flat_values(q) <= tol))

@@ -9,7 +9,9 @@ import dataclasses
 import math
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, RollPitchYaw
 
 
 @dataclasses.dataclass
@@ -59,6 +61,65 @@ class LimitParams:
 
 
 @dataclasses.dataclass
+class SliderParams:
+    """The nine sliding tables' range, shared by the cable mapper, the Teensy sink, the estimator and the
+    plant's slider joints, so that all of them clamp the same way."""
+
+    travel: float = 0.030
+    """Travel either way from home [m] (assumed; the springs allow 20 mm of cable change)."""
+    home_offsets: list[float] = dataclasses.field(default_factory=lambda: [0.0] * 9)
+    """Set-point of each slider at the straight pose [m], in the device's coordinates."""
+
+    @property
+    def home(self) -> np.ndarray:
+        return np.asarray(self.home_offsets, float)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.home - self.travel
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.home + self.travel
+
+    def clamp(self, setpoints) -> np.ndarray:
+        """Set-points [m] clipped to home +/- travel."""
+        return np.clip(np.asarray(setpoints, float), self.lower, self.upper)
+
+
+@dataclasses.dataclass
+class ToolMount:
+    """Where a tool sits on the tip plate: X_TE from xyz [m] and roll-pitch-yaw [deg] (extrinsic x-y-z)."""
+
+    xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def X_TE(self) -> np.ndarray:
+        """The tool frame E in the tip frame T (4x4)."""
+        return RigidTransform(RollPitchYaw(np.radians(self.rpy_deg)), self.xyz).GetAsMatrix4()
+
+
+@dataclasses.dataclass
+class ToolParams:
+    """Each tool's own pose on the tip plate, read by the plant (its frames) and by the controllers."""
+
+    laser: ToolMount = dataclasses.field(default_factory=lambda: ToolMount(xyz=[0.0, 0.0, 0.040]))
+    """The laser pointer, beam along its +z (eye-to-hand)."""
+    camera: ToolMount = dataclasses.field(default_factory=lambda: ToolMount(xyz=[0.035, 0.0, 0.025]))
+    """The tip camera's optical frame (x right, y down, z forward), beside the gripper (eye-in-hand)."""
+    gripper: ToolMount = dataclasses.field(default_factory=lambda: ToolMount(xyz=[0.0, 0.0, 0.060]))
+    """The gripper's grasp point between its fingers, approach along its +z."""
+
+    def X_TE(self, name: str) -> np.ndarray:
+        if name not in TOOL_NAMES:
+            raise ValueError(f"tool = {name!r}; allowed: {', '.join(TOOL_NAMES)}")
+        return getattr(self, name).X_TE()
+
+
+TOOL_NAMES = ("laser", "camera", "gripper")
+
+
+@dataclasses.dataclass
 class RobotParams:
     """The manipulator: three CKMs in series with two connectors (paper eq. 12-13)."""
 
@@ -72,6 +133,8 @@ class RobotParams:
     """Turn of each connector about z [deg] (paper eq. 12: 180 degrees)."""
 
     limits: LimitParams = dataclasses.field(default_factory=LimitParams)
+    sliders: SliderParams = dataclasses.field(default_factory=SliderParams)
+    tools: ToolParams = dataclasses.field(default_factory=ToolParams)
 
     def __post_init__(self) -> None:
         validate_robot_params(self)
@@ -114,6 +177,11 @@ def validate_robot_params(params: RobotParams) -> None:
             raise ValueError(f"modules[{i}].cable_angles_deg must have 3 entries")
         if m.num_plates < 2:
             raise ValueError(f"modules[{i}].num_plates = {m.num_plates}; allowed: >= 2")
+    for i, m in enumerate(params.modules):
+        require_finite(f"modules[{i}]", dataclasses.asdict(m))
+        require_positive(f"modules[{i}].plate_thickness", m.plate_thickness)
+        require_positive(f"modules[{i}].plate_mass", m.plate_mass)
+    require_finite("connector_turns_deg", params.connector_turns_deg)
     for i, d in enumerate(params.connector_lengths):
         if not math.isfinite(d) or d < 0:
             raise ValueError(f"connector_lengths[{i}] = {d} m; allowed: finite and >= 0")
@@ -126,12 +194,40 @@ def validate_robot_params(params: RobotParams) -> None:
             f"limits.min_length = {lim.min_length}, max_length = {lim.max_length}; "
             "allowed: 0 < min_length < max_length"
         )
+    sliders = params.sliders
+    require_positive("sliders.travel", sliders.travel, "m")
+    if len(sliders.home_offsets) != 3 * len(params.modules):
+        raise ValueError(
+            f"sliders.home_offsets has {len(sliders.home_offsets)} entries; "
+            f"allowed: {3 * len(params.modules)} (3 per module)"
+        )
+    require_finite("sliders.home_offsets", sliders.home_offsets)
+    for name in TOOL_NAMES:
+        mount = getattr(params.tools, name)
+        for field in ("xyz", "rpy_deg"):
+            values = getattr(mount, field)
+            if len(values) != 3:
+                raise ValueError(f"tools.{name}.{field} has {len(values)} entries; allowed: 3")
+            require_finite(f"tools.{name}.{field}", values)
 
 
 def require_positive(name: str, value: float, unit: str = "") -> None:
     """Raises ValueError naming ``name`` and its value unless it is a finite number > 0 [``unit``]."""
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name} = {value}; allowed: a finite number > 0{' ' + unit if unit else ''}")
+
+
+def require_finite(name: str, value) -> None:
+    """Raises ValueError naming ``name`` if ``value`` (a number, a list or a dict of them, nested) holds a
+    NaN or an infinity."""
+    if isinstance(value, dict):
+        for key, v in value.items():
+            require_finite(f"{name}.{key}", v)
+    elif isinstance(value, list | tuple):
+        for k, v in enumerate(value):
+            require_finite(f"{name}[{k}]", v)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{name} = {value}; allowed: a finite number")
 
 
 def load_robot_params(path: str | Path) -> RobotParams:

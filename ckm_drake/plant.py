@@ -36,7 +36,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
-from ckm_drake.params import RobotParams
+from ckm_drake.params import TOOL_NAMES, RobotParams
 
 
 @dataclasses.dataclass
@@ -66,12 +66,10 @@ class PlantParams:
     """Slider position gain [N/m]: lead-screw tables are nearly rigid (implicit PD in SAP, so stable)."""
     slider_kd: float = 1000.0
     """Slider velocity gain [N s/m]."""
-    slider_travel: float = 0.030
-    """Slider travel either way from home [m] (assumed; the springs allow 20 mm of cable change)."""
     cross_mass: float = 0.003
     """Mass of a universal joint's cross [kg]."""
     payload_mass: float = 0.030
-    """Tool on the tip plate (a laser pointer, a camera, a gripper) [kg]."""
+    """The tools on the tip plate (a laser pointer, or a camera and a gripper) [kg]."""
     payload_offset: float = 0.020
     """Height of the payload's centre of mass above the tip plate [m]."""
 
@@ -79,14 +77,6 @@ class PlantParams:
 _PLATE_COLOR = np.array([0.85, 0.55, 0.2, 1.0])
 _ROD_COLOR = np.array([0.3, 0.3, 0.35, 1.0])
 _SLIDER_COLOR = np.array([0.2, 0.4, 0.8, 1.0])
-TOOL_FRAMES = ("laser", "camera", "gripper")
-
-
-def tool_offset(params: "PlantParams") -> np.ndarray:
-    """X_TE (4x4) of the tool frames on the tip: above the payload's centre by as much again."""
-    X_TE = np.eye(4)
-    X_TE[2, 3] = 2 * params.payload_offset
-    return X_TE
 
 
 @dataclasses.dataclass
@@ -276,8 +266,8 @@ def _add_backbone(plant, instance, robot: RobotParams, params: PlantParams) -> l
     )
     plant.WeldFrames(tip_frame, payload.body_frame(), RigidTransform([0, 0, params.payload_offset]))
     _add_visual(plant, payload, RigidTransform(), Box(0.02, 0.02, 0.04), "payload", _SLIDER_COLOR)
-    for name in TOOL_FRAMES:
-        plant.AddFrame(FixedOffsetFrame(name, tip_frame, RigidTransform(tool_offset(params))))
+    for name in TOOL_NAMES:  # each tool at its own pose, the one the controllers read
+        plant.AddFrame(FixedOffsetFrame(name, tip_frame, RigidTransform(robot.tools.X_TE(name))))
     return bending_joints
 
 
@@ -296,7 +286,8 @@ def _add_sliders(plant, robot: RobotParams, params: PlantParams) -> list:
         X_WF = RigidTransform([-0.25, 0.05 * (col - 1), -0.05 - 0.04 * layer])
         rail = plant.AddFrame(FixedOffsetFrame(f"slider{k + 1}_rail", plant.world_frame(), X_WF))
         joint = plant.AddJoint(PrismaticJoint(f"slider{k + 1}", rail, body.body_frame(), [-1, 0, 0]))
-        joint.set_position_limits([-params.slider_travel], [params.slider_travel])
+        joint.set_position_limits([robot.sliders.lower[k]], [robot.sliders.upper[k]])
+        joint.set_default_translation(robot.sliders.home[k])
         actuator = plant.AddJointActuator(f"slider{k + 1}", joint)
         actuator.set_controller_gains(PdControllerGains(p=params.slider_kp, d=params.slider_kd))
         joints.append(joint)
@@ -319,7 +310,7 @@ def _add_cables(plant, robot, params, bending_joints, slider_joints, stretch) ->
                 plant.AddTendonConstraint(
                     joints,
                     coeffs,
-                    offset=stretch,
+                    offset=stretch - robot.sliders.home[3 * i + c],  # the pull is s - home
                     lower_limit=-np.inf,
                     upper_limit=0.0,
                     stiffness=params.cable_stiffness,

@@ -19,6 +19,7 @@ import numpy as np
 from ckm_drake.arc import UnreachableError
 from ckm_drake.kinematics import (
     Coordinates,
+    canonical_arc_config,
     num_coordinates,
     paper_jacobian,
     paper_task,
@@ -58,12 +59,12 @@ class ResolvedRateConfig:
     """Smallest singular value of J W^-1/2 below which damping starts (J in m and rad per coordinate;
     with bending coordinates in 1/m a typical smallest singular value is 4e-3)."""
     max_damping: float = 1e-3
+    """Damping lambda reached at a singular Jacobian."""
     plane_height: float = 0.0
     """Height [m] of the plane the LASER_DOT task's ray meets."""
     rows: list[int] | None = None
     """Rows of the task to control (e.g. [0, 1, 3, 4] of the paper's task: x, y and both tangent angles,
     z left free); None controls all."""
-    """Damping lambda reached at a singular Jacobian."""
 
 
 @dataclasses.dataclass
@@ -197,6 +198,8 @@ class ResolvedRates:
         q_next = q + scale * dt * q_dot
         if active:
             q_next = self._restore(q_next, active)
+        if self.coords is Coordinates.ARC:
+            q_next = canonical_arc_config(q_next)  # a module passing through straight flips phi, not kappa
         names = [
             f"module {self.limits.constraints[k].module + 1}: {self.limits.constraints[k].name}"
             for k in active

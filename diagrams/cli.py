@@ -1,51 +1,133 @@
 """The ``ckm`` command line: kinematics queries and the experiments, in SI units.
 
-Every subcommand has ``--help`` and ``--json`` (machine-readable output on stdout); errors go to
-stderr with exit status 2.
+Every subcommand has ``--help`` and ``--json`` (machine-readable output on stdout). Every input is checked
+before any work starts; a bad one gets exit status 2 and one line on stderr naming the option or field, the
+bad value and the allowed range (with ``--json`` also a JSON error object on stdout). SIGINT, SIGTERM and
+SIGHUP end a run the same way: results written, workers stopped, the robot disabled; exit 128 + signal.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import signal
+import math
+import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
-from ckm_drake.arc import UnreachableError
-from ckm_drake.cables import robot_cable_lengths, slider_displacements
-from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics, to_local
-from ckm_drake.limits import validate_config
-from ckm_drake.params import RobotParams, load_robot_params
-from ckm_drake.resolved_rates import inverse_kinematics
+from diagrams.checks import (
+    writable_dir,
+    writable_file,
+)
+from diagrams.signals import Stopped, install_stop_handlers
+
+NUMBER_LIST_OPTIONS = ("--q", "--target", "--axis")
+"""Options that take a comma-separated list of numbers, which may start with a minus sign."""
 
 
 class CliError(Exception):
     """A user error: printed to stderr without a traceback."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's errors as a CliError: one line, exit 2, JSON too where asked for."""
+
+    def error(self, message: str):
+        raise CliError(message)
+
+
 def _floats(text: str, count: int, name: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in text.split(",")])
     except ValueError as e:
-        raise CliError(f"{name}: expected {count} comma-separated numbers; got {text!r}") from e
+        raise CliError(f"{name} {text!r}: expected {count} comma-separated numbers") from e
     if len(values) != count:
         raise CliError(f"{name}: expected {count} comma-separated numbers; got {len(values)}")
+    if not np.all(np.isfinite(values)):
+        raise CliError(f"{name} {text}: allowed: finite numbers (no nan or inf)")
     return values
 
 
-def _params(args) -> RobotParams:
-    return load_robot_params(args.robot) if args.robot else RobotParams()
+def _finite(text: str) -> float:
+    """argparse type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text}; allowed: a finite number")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _finite(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text}; allowed: > 0")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = _finite(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"{text}; allowed: >= 0")
+    return value
+
+
+def _probability(text: str) -> float:
+    value = _finite(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"{text}; allowed: a probability in [0, 1]")
+    return value
+
+
+def _integer(lo: int, hi: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer; allowed: {lo}-{hi}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{text}; allowed: {lo}-{hi}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def _params(args):
+    from ckm_drake.params import RobotParams, load_robot_params
+
+    if not args.robot:
+        return RobotParams()
+    if not Path(args.robot).is_file():
+        raise CliError(f"--robot {args.robot}: no such file")
+    try:
+        return load_robot_params(args.robot)
+    except (RuntimeError, TypeError) as e:
+        raise CliError(f"--robot {args.robot}: {str(e).strip().splitlines()[0]}") from e
+    except ValueError as e:
+        raise CliError(f"--robot {args.robot}: {e}") from e
 
 
 def _emit(args, payload: dict, text: str) -> None:
-    print(json.dumps(payload) if args.json else text)
+    print(json.dumps(payload) if args.json is True else text)
+
+
+def _json_file(args) -> str | None:
+    """``--json FILE`` (checked for writing, not yet written), or None for a plain ``--json``/none."""
+    if isinstance(args.json, str):
+        writable_file("--json", args.json)
+        return args.json
+    return None
 
 
 def cmd_fk(args) -> None:
+    from ckm_drake.kinematics import Coordinates, forward_kinematics
+    from ckm_drake.limits import validate_config
+
     params = _params(args)
     q = _floats(args.q, 3 * params.num_modules, "--q")
     validate_config(params, q, Coordinates.ARC)
@@ -61,9 +143,14 @@ def cmd_fk(args) -> None:
 
 
 def cmd_ik(args) -> None:
+    from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics
+    from ckm_drake.resolved_rates import inverse_kinematics
+
     params = _params(args)
     target = _floats(args.target, 3, "--target")
     axis = _floats(args.axis, 3, "--axis") if args.axis else None
+    if axis is not None and np.linalg.norm(axis) < 1e-9:
+        raise CliError(f"--axis {args.axis}: allowed: a non-zero direction")
     u = inverse_kinematics(params, target, tool_axis_target=axis)
     q = bending_to_arc_config(params, u)
     reached = forward_kinematics(params, q, Coordinates.ARC)[:3, 3]
@@ -76,6 +163,10 @@ def cmd_ik(args) -> None:
 
 
 def cmd_cables(args) -> None:
+    from ckm_drake.cables import robot_cable_lengths, slider_displacements
+    from ckm_drake.kinematics import Coordinates, to_local
+    from ckm_drake.limits import validate_config
+
     params = _params(args)
     q = _floats(args.q, 3 * params.num_modules, "--q")
     validate_config(params, q, Coordinates.ARC)
@@ -97,47 +188,64 @@ def cmd_velocity(args) -> None:
 def cmd_show(args) -> None:
     from diagrams.show import run_show
 
-    if args.duration is not None and not args.duration > 0:
-        raise CliError(f"--duration = {args.duration}; allowed: > 0 s")
-    result = run_show(_params(args), args.mode, args.duration, args.record, args.port)
+    params = _params(args)
+    if args.record:
+        writable_file("--record", args.record)
+    result = run_show(params, args.mode, args.duration, args.record, args.port)
     _emit(args, result, f"showed {args.mode} mode for {result['simulated_s']:.2f} s")
 
 
-def cmd_heart(args) -> None:
-    from diagrams.heart import load_scenario, run_heart
+def _points(text: str) -> list[int]:
+    from ckm_drake.heart import POINT_COUNTS
 
+    if text == "all":
+        return sorted(POINT_COUNTS)
+    allowed = ", ".join(map(str, sorted(POINT_COUNTS)))
+    try:
+        points = [int(p) for p in text.split(",")]
+    except ValueError:
+        raise CliError(
+            f"--points {text!r}; allowed: {allowed}, a comma-separated list of them, or all"
+        ) from None
+    for n in points:
+        if n not in POINT_COUNTS:
+            raise CliError(f"--points {n}; allowed: {allowed} (Table 4), a list of them, or all")
+    if len(set(points)) != len(points):
+        raise CliError(f"--points {text}: each point count once")
+    return points
+
+
+def _heart_scenario(args):
+    """The scenario with the command line's station shorthands applied, checked."""
+    from diagrams.experiments.heart.scenario import load_scenario, validate_scenario
+
+    if args.scenario and not Path(args.scenario).is_file():
+        raise CliError(f"--scenario {args.scenario}: no such file")
     scenario = load_scenario(args.scenario, args.scenario_text)
     if args.robot:
         scenario.robot = _params(args)
-    points = [int(p) for p in args.points.split(",")] if args.points != "all" else [42, 82, 162, 322]
-    json_file = args.json if isinstance(args.json, str) else None  # --json FILE; plain --json: stdout
-    if json_file:
-        args.json = False
+    if args.hardware:
+        if not args.port or not args.camera:
+            raise CliError("--hardware needs --port PATH (or 'emulator') and --camera SOURCE")
+        scenario.station.backend = "emulator" if args.port == "emulator" else "robot"
+        scenario.station.port = "" if args.port == "emulator" else args.port
+        scenario.station.camera = args.camera
+    elif args.port or args.camera:
+        raise CliError("--port and --camera go with --hardware")
+    validate_scenario(scenario)
+    return scenario
 
-    def run(hardware=None):
-        return run_heart(
-            scenario,
-            points,
-            args.runs,
-            args.seed,
-            args.out,
-            json_file,
-            record=args.meshcat,
-            jobs=args.jobs,
-            hardware=hardware,
-        )
 
-    if not args.hardware:
-        payload, text = run()
-    elif not args.port or not args.camera:
-        raise CliError("--hardware needs --port PATH (or 'emulator') and --camera SOURCE")
-    else:
-        from diagrams.hardware_run import hardware_session
+def cmd_heart(args) -> None:
+    from diagrams.experiments.heart.experiment import run_heart
 
-        # Ctrl-C must stop the robot even where the shell started us with SIGINT ignored (a background job).
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        with hardware_session(args.port, args.camera, args.out) as hardware:
-            payload, text = run(hardware)  # run_heart runs one job and records nothing on hardware
+    scenario = _heart_scenario(args)
+    points = _points(args.points)
+    json_file = _json_file(args)
+    writable_dir("--out", args.out)
+    payload, text = run_heart(
+        scenario, points, args.runs, args.seed, args.out, json_file, record=args.meshcat, jobs=args.jobs
+    )
     _emit(args, payload, text)
 
 
@@ -146,6 +254,14 @@ def cmd_emulate_teensy(args) -> None:
 
     from hardware_interface.teensy_emulator import EmulatorConfig, PtyEmulator
 
+    link = Path(args.link)
+    if link.exists() or link.is_symlink():
+        target = os.readlink(link) if link.is_symlink() else None
+        if target is None or not target.startswith("/dev/pts/"):
+            raise CliError(
+                f"--link {args.link}: exists and is not an emulator's link to a pty; allowed: a free path"
+            )
+    writable_dir("--link's folder", link.parent if str(link.parent) else ".")
     config = EmulatorConfig(
         drop_probability=args.drop, corrupt_probability=args.corrupt, reply_delay=args.delay
     )
@@ -155,18 +271,19 @@ def cmd_emulate_teensy(args) -> None:
         target=emulator.serve, args=(args.duration,), kwargs={"unplug_at": args.unplug_at}
     )
     server.start()
-    with contextlib.suppress(KeyboardInterrupt):
+    try:
         while server.is_alive():
             server.join(0.5)
             if args.parent_pid and not _alive(args.parent_pid):
                 break  # whoever spawned us is gone: a dry run must not leave an emulator behind
-    emulator.stop()
-    server.join(5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        emulator.stop()
+        server.join(5)
 
 
 def _alive(pid: int) -> bool:
-    import os
-
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -177,29 +294,31 @@ def _alive(pid: int) -> bool:
 
 
 def cmd_demo(args) -> None:
-    from pathlib import Path
-
-    from diagrams.heart import load_scenario, run_heart
+    from diagrams.experiments.heart.experiment import run_heart
+    from diagrams.experiments.heart.scenario import load_scenario
     from diagrams.velocity_report import run_report
 
+    params = _params(args)
+    out = writable_dir("--out", args.out)
     # Both controllers, one run per point count (the noise seeds move the RMSE by under 0.01 px), keep the
     # demo to a few minutes; `ckm heart --runs 5` runs the paper's protocol.
     payload, texts = {}, []
     for controller in ("planar_map", "laser_ray"):
         scenario = load_scenario(text=f"{{controller: {controller}}}")
+        scenario.robot = params
         result, text = run_heart(
-            scenario, [42, 82, 162, 322], 1, 0, Path(args.out) / controller, record=True, jobs=args.jobs
+            scenario, [42, 82, 162, 322], 1, 0, out / controller, record=True, jobs=args.jobs
         )
         payload[controller] = result
         texts.append(f"== controller: {controller}\n{text}")
-    velocity, velocity_text = run_report(_params(args), out_dir=args.out, dt=2e-3)
+    velocity, velocity_text = run_report(params, out_dir=out, dt=2e-3)
     payload["velocity_kinematics"] = velocity
     _emit(args, payload, "\n\n".join(texts + [velocity_text]))
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ckm", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="ckm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def add(name: str, func: Callable, help_text: str, json_file: bool = False) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -218,6 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
+    jobs = _integer(1, 64)
     q_help = "PHI1,KAPPA1,L1,PHI2,KAPPA2,L2,PHI3,KAPPA3,L3 in rad, 1/m, m"
     add("fk", cmd_fk, "tip pose from the paper's arc parameters (eq. 13)").add_argument(
         "--q", required=True, help=q_help
@@ -230,28 +350,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p = add("velocity", cmd_velocity, "the paper's velocity-kinematics simulation (section 3.2, Table 3)")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
-    p.add_argument("--dt", type=float, default=1e-3, help="integration step in s (default: 0.001)")
-    p.add_argument("--duration", type=float, default=4.0, help="duration in s (default: 4)")
+    p.add_argument("--dt", type=_positive, default=1e-3, help="integration step in s (default: 0.001)")
+    p.add_argument("--duration", type=_positive, default=4.0, help="duration in s (default: 4)")
     p = add("show", cmd_show, "the robot in Meshcat (localhost) with sliders for bending or the sliders")
     p.add_argument("--mode", choices=["kinematic", "tendon"], default="kinematic")
-    p.add_argument("--duration", type=float, help="end after this many simulated seconds")
+    p.add_argument("--duration", type=_positive, help="end after this many simulated seconds (> 0)")
     p.add_argument("--record", help="save a self-contained HTML recording here, e.g. out/show.html")
-    p.add_argument("--port", type=int, help="Meshcat port (default: the first free one from 7000)")
+    p.add_argument("--port", type=_integer(1024, 65535), help="Meshcat port, 1024-65535 (default: from 7000)")
     p = add(
         "heart", cmd_heart, "eye-to-hand heart tracking, simulated (section 3.3, Table 4)", json_file=True
     )
     p.add_argument(
         "--points", default="all", help="42, 82, 162, 322, a comma-separated list, or all (default)"
     )
-    p.add_argument("--runs", type=int, default=5, help="runs per point count, each with its own noise seed")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first run (default 0)")
+    p.add_argument(
+        "--runs", type=_integer(1, 1000), default=5, help="runs per point count, each with its own noise seed"
+    )
+    p.add_argument(
+        "--seed", type=_integer(0, 2**31 - 1000), default=0, help="seed of the first run (default 0)"
+    )
     p.add_argument("--meshcat", action="store_true", help="record the first run of each count (OUT/*.html)")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
-    p.add_argument("--jobs", type=int, default=2, help="runs in parallel processes (default 2)")
+    p.add_argument("--jobs", type=jobs, default=2, help="runs in parallel processes, 1-64 (default 2)")
     p.add_argument("--scenario", help="scenario YAML (default: diagrams/scenarios/heart.yaml's values)")
     p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
     p.add_argument(
-        "--hardware", action="store_true", help="run on the robot (the wall clock) instead of simulating"
+        "--hardware",
+        action="store_true",
+        help="run on the robot (the wall clock): station.backend 'robot', or 'emulator' with --port emulator",
     )
     p.add_argument("--port", help="with --hardware: the Teensy's serial port, or 'emulator' for a dry run")
     p.add_argument(
@@ -261,27 +387,71 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--link", default="/tmp/ckm-teensy", help="symlink to the live pty (default /tmp/ckm-teensy)"
     )
-    p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
-    p.add_argument("--drop", type=float, default=0.0, help="probability of dropping an incoming frame")
-    p.add_argument("--corrupt", type=float, default=0.0, help="probability of corrupting an outgoing frame")
-    p.add_argument("--delay", type=float, default=0.0, help="extra delay of every reply [s]")
+    p.add_argument("--duration", type=_positive, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--drop", type=_probability, default=0.0, help="probability of dropping an incoming frame")
     p.add_argument(
-        "--unplug-at", dest="unplug_at", type=float, help="unplug (close the pty) after this many s"
+        "--corrupt", type=_probability, default=0.0, help="probability of corrupting an outgoing frame"
     )
-    p.add_argument("--parent-pid", dest="parent_pid", type=int, help="exit when this process has exited")
+    p.add_argument("--delay", type=_non_negative, default=0.0, help="extra delay of every reply [s]")
+    p.add_argument(
+        "--unplug-at", dest="unplug_at", type=_positive, help="unplug (close the pty) after this many s"
+    )
+    p.add_argument(
+        "--parent-pid", dest="parent_pid", type=_integer(1, 2**22), help="exit when this process has exited"
+    )
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
-    p.add_argument("--jobs", type=int, default=2, help="heart runs in parallel processes (default 2)")
+    p.add_argument("--jobs", type=jobs, default=2, help="heart runs in parallel processes, 1-64 (default 2)")
     return parser
 
 
+def _join_number_lists(argv: list[str]) -> list[str]:
+    """``--q -1,0,...`` as ``--q=-1,0,...``: argparse takes a value that starts with '-' for an option."""
+    out, k = [], 0
+    while k < len(argv):
+        if argv[k] in NUMBER_LIST_OPTIONS and k + 1 < len(argv) and argv[k + 1][:1] == "-":
+            out.append(f"{argv[k]}={argv[k + 1]}")
+            k += 2
+        else:
+            out.append(argv[k])
+            k += 1
+    return out
+
+
+def _fail(argv: list[str], command: str, message: str, status: int = 2, kind: str = "error") -> int:
+    print(f"ckm{' ' + command if command else ''}: {kind}: {message}", file=sys.stderr)
+    if any(a == "--json" or a.startswith("--json=") for a in argv):
+        print(json.dumps({"error": message, "kind": kind, "command": command, "exit_status": status}))
+    return status
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = _join_number_lists(list(sys.argv[1:] if argv is None else argv))
+    command = next((a for a in argv if not a.startswith("-")), "")
+    install_stop_handlers()
     try:
+        args = build_parser().parse_args(argv)
+        command = args.command
         args.func(args)
-    except (CliError, UnreachableError, ValueError, RuntimeError) as e:
-        print(f"ckm {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    except SystemExit as e:  # --help
+        return int(e.code or 0)
+    except Stopped as e:
+        return _fail(
+            argv, command, f"stopped by {e}; finished results were written", 128 + e.signum, "stopped"
+        )
+    except KeyboardInterrupt:
+        return _fail(argv, command, "stopped by SIGINT; finished results were written", 130, "stopped")
+    except Exception as e:  # noqa: BLE001 - every error is one line; CKM_TRACEBACK=1 shows where it came from
+        if os.environ.get("CKM_TRACEBACK"):
+            raise
+        from ckm_drake.arc import UnreachableError
+
+        known = isinstance(e, CliError | ValueError | UnreachableError)
+        if known:
+            return _fail(argv, command, str(e))
+        if isinstance(e, OSError):
+            return _fail(argv, command, f"{e.strerror or e}{': ' + str(e.filename) if e.filename else ''}", 1)
+        return _fail(argv, command, f"{type(e).__name__}: {e} (CKM_TRACEBACK=1 shows where)", 1, "failed")
     return 0
 
 

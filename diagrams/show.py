@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
-from diagrams.sim_station import add_sim_station
+from diagrams.stations.sim import add_sim_station
 
 
 def run_show(
@@ -21,7 +21,7 @@ def run_show(
     meshcat = Meshcat(MeshcatParams(host="localhost", port=port))
     print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
     builder = DiagramBuilder()
-    ckm = add_sim_station(builder, robot, PlantParams(mode=mode), meshcat)
+    add_sim_station(builder, robot, PlantParams(mode=mode), meshcat)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -32,12 +32,12 @@ def run_show(
             meshcat.AddSlider(name, -k, k, 0.01, 0.0)
         command = diagram.GetInputPort("robot.bending_command")
     else:
-        travel = ckm.plant_params.slider_travel
+        sliders = robot.sliders
         names = [f"slider {k + 1} [m]" for k in range(9)]
-        for name in names:
-            meshcat.AddSlider(name, -travel, travel, 1e-4, 0.0)
+        for name, lo, hi, home in zip(names, sliders.lower, sliders.upper, sliders.home, strict=True):
+            meshcat.AddSlider(name, lo, hi, 1e-4, home)
         command = diagram.GetInputPort("robot.slider_command")
-    command.FixValue(context, np.zeros(len(names)))
+    command.FixValue(context, np.array([meshcat.GetSliderValue(n) for n in names]))
     if record:
         meshcat.StartRecording()
     start = time.monotonic()
@@ -56,7 +56,7 @@ def run_show(
             meshcat.PublishRecording()
             Path(record).parent.mkdir(parents=True, exist_ok=True)
             Path(record).write_text(meshcat.StaticHtml())
-    tip = diagram.GetOutputPort("robot.X_WT").Eval(context).translation()
+    tip = diagram.GetOutputPort("truth.X_WT").Eval(context).translation()
     return {
         "mode": mode,
         "simulated_s": context.get_time(),

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
 
 from ckm_drake.params import RobotParams
 from ckm_drake.velocity_sim import PAPER_TABLE3_MM, run_velocity_kinematics
+from diagrams.checks import check_positive, writable_dir
+from diagrams.runner import write_json
 
 RUNS = [
     ("paper", "paper", "paper's 9 arc parameters (l free), position + tangent angles, open loop"),
@@ -39,9 +40,17 @@ def _format_table(direction: str, runs) -> str:
 
 
 def run_report(params: RobotParams, out_dir: str | Path = "out", dt: float = 1e-3, duration: float = 4.0):
-    """Runs every controller in both directions; writes JSON, CSV and a plot; returns (payload, text)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    """Runs every controller in both directions; writes JSON, CSV and a plot; returns (payload, text).
+
+    The settings are checked first; the files are written at the end, also when a run fails or is
+    interrupted, but only once a run has finished (a refused or failed start keeps earlier files)."""
+    check_positive("--dt", dt, "s")
+    check_positive("--duration", duration, "s")
+    if dt > 0.1 or dt >= duration:
+        raise ValueError(f"--dt {dt}; allowed: (0, 0.1] s and shorter than --duration ({duration} s)")
+    if duration > 60:
+        raise ValueError(f"--duration {duration}; allowed: (0, 60] s (the reference leaves the workspace)")
+    out = writable_dir("--out", out_dir)
     payload = {"experiment": "velocity_kinematics", "dt": dt, "duration": duration, "runs": []}
     texts, all_runs = [], []
     try:
@@ -69,18 +78,21 @@ def run_report(params: RobotParams, out_dir: str | Path = "out", dt: float = 1e-
             if duration >= 4.0:
                 texts.append(_format_table(direction, runs))
     finally:
-        (out / "velocity_kinematics.json").write_text(json.dumps(payload, indent=1))
-        with open(out / "velocity_kinematics.csv", "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(
-                ["direction", "mode", "task", "t_s", "x_mm", "y_mm", "z_mm", "ex_mm", "ey_mm", "ez_mm"]
-            )
-            for r in payload["runs"]:
-                for t, p, e in zip(r["times_s"], r["positions_mm"], r["errors_mm"], strict=True):
-                    w.writerow([r["direction"], r["mode"], r["task"], t, *p, *e])
+        if payload["runs"]:
+            _write(out, payload)
     _plot(all_runs, out / "velocity_kinematics.png")
     text = "\n\n".join(texts) + f"\n\nwrote {out}/velocity_kinematics.json, .csv, .png"
     return payload, text
+
+
+def _write(out: Path, payload: dict) -> None:
+    write_json(out / "velocity_kinematics.json", payload)
+    with open(out / "velocity_kinematics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["direction", "mode", "task", "t_s", "x_mm", "y_mm", "z_mm", "ex_mm", "ey_mm", "ez_mm"])
+        for r in payload["runs"]:
+            for t, p, e in zip(r["times_s"], r["positions_mm"], r["errors_mm"], strict=True):
+                w.writerow([r["direction"], r["mode"], r["task"], t, *p, *e])
 
 
 def _plot(all_runs, path: Path) -> None:

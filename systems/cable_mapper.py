@@ -5,7 +5,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ckm_drake.cables import robot_cable_lengths, slider_displacements
 from ckm_drake.kinematics import Coordinates, to_local
-from ckm_drake.params import RobotParams, require_positive
+from ckm_drake.params import RobotParams, SliderParams, require_positive
 
 
 class CableMapper(LeafSystem):
@@ -22,8 +22,9 @@ class CableMapper(LeafSystem):
         - clamped
 
     ``arc_parameters``: the paper's 9 (phi [rad], kappa [1/m], l [m] per module). ``slider_setpoints``
-    [m]: home_offsets + (l0 - l_C), positive pulls the cable in; clamped to +/- ``travel`` about home and to
-    ``max_rate`` [m/s] per update. ``cable_lengths`` [m]: the ideal cable lengths of the input.
+    [m]: home + (l0 - l_C), positive pulls the cable in; clamped to the robot's slider range (home +/-
+    travel, ``RobotParams.sliders``) and to ``max_rate`` [m/s] per update. ``cable_lengths`` [m]: the
+    ideal cable lengths of the input.
     ``clamped`` (9): 1 where the travel or rate limit changed the set-point in the last update.
     """
 
@@ -32,19 +33,15 @@ class CableMapper(LeafSystem):
         robot: RobotParams,
         *,
         period: float = 0.01,
-        travel: float = 0.030,
         max_rate: float = 0.05,
-        home_offsets=None,
     ):
         super().__init__()
-        for name, value in (("period", period), ("travel", travel), ("max_rate", max_rate)):
+        for name, value in (("period", period), ("max_rate", max_rate)):
             require_positive(name, value)
         self._robot = robot
-        self._travel = travel
+        self._sliders: SliderParams = robot.sliders
         self._max_step = max_rate * period
-        self._home = np.zeros(9) if home_offsets is None else np.asarray(home_offsets, float)
-        if self._home.shape != (3 * robot.num_modules,):
-            raise ValueError(f"home_offsets must have {3 * robot.num_modules} entries")
+        self._home = robot.sliders.home
         self._arc = self.DeclareVectorInputPort("arc_parameters", 3 * robot.num_modules)
         self._setpoints = self.DeclareDiscreteState(self._home.copy())
         self._clamped = self.DeclareDiscreteState(3 * robot.num_modules)
@@ -60,7 +57,7 @@ class CableMapper(LeafSystem):
     def _update(self, context, state) -> None:
         target = self.ideal_setpoints(self._arc.Eval(context))
         previous = context.get_discrete_state(self._setpoints).get_value()
-        limited = np.clip(target, self._home - self._travel, self._home + self._travel)
+        limited = self._sliders.clamp(target)
         limited = previous + np.clip(limited - previous, -self._max_step, self._max_step)
         state.get_mutable_vector(self._setpoints).SetFromVector(limited)
         state.get_mutable_vector(self._clamped).SetFromVector(

@@ -22,14 +22,15 @@ class EyeToHandServo(LeafSystem):
         - desired_feature
         - desired_feature_rate (optional)
         output_ports:
-        - V_WE
+        - task_velocity
         - tracking
         - pixel_error
 
-    ``V_WE``: the tool's task velocity in W, [vx, vy] followed by zeros up to ``task_size`` (vz = 0 and the
-    tangent-angle rates 0: the map is planar and the laser keeps its direction) [m/s]. ``offset`` [s]
-    delays the periodic update within the period (after the detector's).
-    ``tracking``: 1 for a fresh, valid measurement, else 0 with V_WE = 0. ``pixel_error``: s - s* [px]
+    ``task_velocity``: the rates of the velocity kinematics' task, [vx, vy] followed by zeros up to
+    ``task_size`` [m/s]: the tool's velocity in W (vz = 0 and the tangent-angle rates 0: the map is planar
+    and the laser keeps its direction), or with ``task_size`` 2 the laser dot's velocity on the screen.
+    ``offset`` [s] delays the periodic update within the period (after the detector's).
+    ``tracking``: 1 for a fresh, valid measurement, else 0 with a zero velocity. ``pixel_error``: s - s* [px]
     of the last valid measurement.
     """
 
@@ -59,7 +60,7 @@ class EyeToHandServo(LeafSystem):
         self._tracking = self.DeclareDiscreteState(1)
         self._error = self.DeclareDiscreteState(2)
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
-        self.DeclareStateOutputPort("V_WE", self._velocity)
+        self.DeclareStateOutputPort("task_velocity", self._velocity)
         self.DeclareStateOutputPort("tracking", self._tracking)
         self.DeclareStateOutputPort("pixel_error", self._error)
 

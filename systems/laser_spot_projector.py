@@ -15,6 +15,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ckm_drake.kinematics import ray_plane_intersection
+
 HIDDEN = RigidTransform([0.0, 0.0, -10.0])  # where the dot goes when the beam misses the screen
 
 
@@ -67,11 +69,7 @@ class LaserSpotProjector(LeafSystem):
 
     def spot_position(self, context) -> np.ndarray:
         X_WL = self._poses.Eval(context)[int(self._body_index)] @ self._X_BL
-        p, z = X_WL.translation(), X_WL.rotation().col(2)
-        if z[2] <= 1e-9:
-            return np.full(3, np.nan)
-        s = (self._height - p[2]) / z[2]
-        return p + s * z if s > 0 else np.full(3, np.nan)
+        return ray_plane_intersection(X_WL.translation(), X_WL.rotation().col(2), self._height)
 
     def _calc_pose(self, context, output) -> None:
         p = self.spot_position(context)

@@ -23,14 +23,16 @@ class SliderStateEstimator(LeafSystem):
         - X_WT
 
     ``slider_status`` [m] (9): s = l0 - l_C. ``estimated_bending`` [1/m] (6): the constant-curvature
-    bending whose cable lengths those are (the backbone length is taken as fixed). ``X_WT``: its tip pose.
-    On the hardware this is all the robot knows of itself; gravity sag shows only in the camera.
+    bending whose cable lengths those are (the backbone length is taken as fixed), with s taken from the
+    robot's slider home (``RobotParams.sliders``). ``X_WT``: its tip pose. Both outputs depend on the
+    input directly. This is all the robot knows of itself, on the hardware and in simulation alike;
+    gravity sag and the cables' stretch show only in the camera.
     """
 
-    def __init__(self, robot: RobotParams, home_offsets=None):
+    def __init__(self, robot: RobotParams):
         super().__init__()
         self._robot = robot
-        self._home = np.zeros(9) if home_offsets is None else np.asarray(home_offsets, float)
+        self._home = robot.sliders.home
         self._sliders = self.DeclareVectorInputPort("slider_status", 9)
         self.DeclareVectorOutputPort(
             "estimated_bending", BasicVector(2 * robot.num_modules), self._calc_bending

@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from ckm_drake.params import require_positive
+from ckm_drake.params import SliderParams, require_positive
 from hardware_interface.teensy_link import TeensyLink
 
 
@@ -18,15 +18,16 @@ class TeensySink(LeafSystem):
         - valve (optional)
 
     ``slider_setpoints`` [m] (9), ``valve``: > 0.5 opens the gripper's air valve. The device refuses
-    set-points outside its travel or more than 20 mm from where a slider is (a jump); the travel clamp here
-    keeps an out-of-range command from getting that far, and the CableMapper upstream limits the rate. The
+    set-points outside its travel or more than 20 mm from where a slider is (a jump); the clamp here to the
+    robot's slider range (``RobotParams.sliders``, the CableMapper's too) keeps an out-of-range command from
+    getting that far, and the CableMapper upstream limits the rate. The
     robot is enabled by the caller; set-points sent while it is disabled are ignored by the device.
     """
 
-    def __init__(self, link: TeensyLink, *, period: float = 0.01, travel: float = 0.030):
+    def __init__(self, link: TeensyLink, sliders: SliderParams, *, period: float = 0.01):
         super().__init__()
         require_positive("period", period, "s")
-        self._link, self._travel = link, travel
+        self._link, self._sliders = link, sliders
         self.clamped_count = 0  # an I/O counter, read by the run's log
         self._setpoints = self.DeclareVectorInputPort("slider_setpoints", 9)
         self._valve = self.DeclareVectorInputPort("valve", 1)
@@ -34,7 +35,7 @@ class TeensySink(LeafSystem):
 
     def _publish(self, context) -> None:
         s = self._setpoints.Eval(context)
-        clamped = np.clip(s, -self._travel, self._travel)
+        clamped = self._sliders.clamp(s)
         if np.any(clamped != s):
             self.clamped_count += 1
         valve = bool(self._valve.Eval(context)[0] > 0.5) if self._valve.HasValue(context) else False

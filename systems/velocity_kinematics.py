@@ -1,5 +1,7 @@
 """Resolved-rate velocity kinematics: a tool velocity to integrated arc parameters (paper eq. 14-24)."""
 
+import dataclasses
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -15,16 +17,17 @@ class VelocityKinematics(LeafSystem):
 
         name: VelocityKinematics
         input_ports:
-        - V_WE
+        - task_velocity
         output_ports:
         - configuration
         - arc_parameters
         - configuration_rates
         - saturated
 
-    ``V_WE``: the tool's desired velocity in W: [vx, vy, vz] (task "position"), [v; theta_t rates]
-    (task "paper", eq. 22) or [v; omega] (task "geometric") [m/s, rad/s], or the rows of it that
-    ``config.rows`` selects. ``configuration``: the
+    ``task_velocity``: the task's desired rates: the tool's velocity in W, [vx, vy, vz] (task "position"),
+    [v; theta_t rates] (task "paper", eq. 22) or [v; omega] (task "geometric") [m/s, rad/s], or the laser
+    dot's [x, y] velocity on its plane (task "laser_dot") [m/s]; or the rows of it that ``config.rows``
+    selects. ``configuration``: the
     integrated coordinates (6 bending coordinates [1/m] with fixed lengths, or the paper's 9 arc
     parameters). ``arc_parameters``: the paper's 9 in either case. ``configuration_rates``: the last
     q_dot. ``saturated``: 1 when the last step was held on or scaled to the limits.
@@ -47,8 +50,7 @@ class VelocityKinematics(LeafSystem):
     ):
         super().__init__()
         require_positive("period", period, "s")
-        config = config or ResolvedRateConfig(task=task)
-        config.task = task
+        config = ResolvedRateConfig(task=task) if config is None else dataclasses.replace(config, task=task)
         self._rr = ResolvedRates(robot, coords, config, X_TE)
         n = num_coordinates(robot, coords)
         q0 = np.asarray(q0, float)
@@ -56,7 +58,7 @@ class VelocityKinematics(LeafSystem):
         self._robot, self._coords, self._dt = robot, coords, period
         self._posture_gain = posture_gain
         self._q_rest = q0.copy() if q_rest is None else np.asarray(q_rest, float)
-        self._V = self.DeclareVectorInputPort("V_WE", self._rr.num_rows)
+        self._V = self.DeclareVectorInputPort("task_velocity", self._rr.num_rows)
         self._q = self.DeclareDiscreteState(q0)
         self._q_dot = self.DeclareDiscreteState(n)
         self._saturated = self.DeclareDiscreteState(1)

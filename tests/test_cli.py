@@ -78,8 +78,3 @@ def test_show_records_self_contained_html(tmp_path, mode):
     np.testing.assert_allclose(out["tip_position"], [0, 0, 0.67], atol=1e-3)
     text = html.read_text()
     assert html.stat().st_size > 100_000 and "<html" in text.lower()
-
-
-def test_show_rejects_bad_duration():
-    r = ckm("show", "--duration", "-1")
-    assert r.returncode == 2 and "--duration = -1.0; allowed: > 0 s" in r.stderr

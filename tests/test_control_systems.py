@@ -70,7 +70,7 @@ def test_eye_to_hand_servo_moves_the_dot_towards_the_target():
     servo.GetInputPort("features").FixValue(ctx, FeatureMeasurement(np.array([[330.0, 250.0]]), 0.0, True))
     servo.GetInputPort("desired_feature").FixValue(ctx, [320.0, 240.0])
     update(servo, ctx)
-    v = servo.GetOutputPort("V_WE").Eval(ctx)
+    v = servo.GetOutputPort("task_velocity").Eval(ctx)
     np.testing.assert_allclose(v, [2.0 * 10 * 1e-3, -2.0 * 10 * 1e-3, 0.0])  # R (-lambda e)
     # the map's inverse sends that velocity back to a pixel velocity that closes the error
     np.testing.assert_allclose(image_map.pixel_velocity(v[:2]), [-20.0, -20.0])
@@ -80,7 +80,7 @@ def test_velocity_kinematics_integrates_and_reports():
     u0 = arc_to_bending_config(ROBOT, PAPER_START_Q)
     vk = VelocityKinematics(ROBOT, u0, task=Task.POSITION, period=0.01)
     ctx = vk.CreateDefaultContext()
-    vk.GetInputPort("V_WE").FixValue(ctx, [0.0, 0.02, 0.0])
+    vk.GetInputPort("task_velocity").FixValue(ctx, [0.0, 0.02, 0.0])
     p0 = forward_kinematics(ROBOT, u0, Coordinates.BENDING)[:3, 3]
     for _ in range(100):
         update(vk, ctx)
@@ -119,7 +119,7 @@ def test_closed_loop_reaches_a_commanded_tip_point(coords):
     vk = builder.AddNamedSystem("vk", VelocityKinematics(ROBOT, q0, coords=coords, period=0.01))
     ctrl = builder.AddNamedSystem("ctrl", _TipPointController(target))
     builder.Connect(vk.GetOutputPort("arc_parameters"), ctrl.get_input_port())
-    builder.Connect(ctrl.get_output_port(), vk.GetInputPort("V_WE"))
+    builder.Connect(ctrl.get_output_port(), vk.GetInputPort("task_velocity"))
     diagram = builder.Build()
     sim = Simulator(diagram)
     sim.AdvanceTo(4.0)
@@ -128,7 +128,7 @@ def test_closed_loop_reaches_a_commanded_tip_point(coords):
 
 
 def test_cable_mapper_maps_clamps_and_rate_limits():
-    mapper = CableMapper(ROBOT, period=0.01, travel=0.030, max_rate=0.05)
+    mapper = CableMapper(ROBOT, period=0.01, max_rate=0.05)
     ctx = mapper.CreateDefaultContext()
     mapper.GetInputPort("arc_parameters").FixValue(ctx, PAPER_START_Q)
     ideal = slider_displacements(
@@ -155,5 +155,30 @@ def test_cable_mapper_maps_clamps_and_rate_limits():
 
 
 def test_cable_mapper_bad_arguments():
-    with pytest.raises(ValueError, match="travel = -1"):
-        CableMapper(ROBOT, travel=-1)
+    with pytest.raises(ValueError, match="max_rate = -1"):
+        CableMapper(ROBOT, max_rate=-1)
+
+
+def test_one_slider_range_for_the_mapper_the_sink_and_the_estimator():
+    """Home offsets and travel come from RobotParams.sliders: the mapper clamps about home, the estimator
+    subtracts home, so the straight pose reads back straight wherever home is."""
+    from ckm_drake.params import RobotParams, SliderParams
+    from systems.slider_state_estimator import SliderStateEstimator
+
+    home = np.linspace(-0.004, 0.004, 9)
+    robot = RobotParams(sliders=SliderParams(travel=0.010, home_offsets=home.tolist()))
+    mapper = CableMapper(robot, period=0.01, max_rate=10.0)
+    ctx = mapper.CreateDefaultContext()
+    np.testing.assert_allclose(mapper.GetOutputPort("slider_setpoints").Eval(ctx), home)  # starts at home
+    big = PAPER_START_Q.copy()
+    big[1] = np.radians(80) / 0.17
+    mapper.GetInputPort("arc_parameters").FixValue(ctx, big)
+    update(mapper, ctx)
+    s = mapper.GetOutputPort("slider_setpoints").Eval(ctx)
+    np.testing.assert_array_less(np.abs(s - home), 0.010 + 1e-12)
+    assert np.isclose(np.abs(s - home).max(), 0.010)
+    np.testing.assert_allclose(robot.sliders.clamp(home + 1.0), home + 0.010)
+    estimator = SliderStateEstimator(robot)
+    ectx = estimator.CreateDefaultContext()
+    estimator.GetInputPort("slider_status").FixValue(ectx, home)
+    np.testing.assert_allclose(estimator.GetOutputPort("estimated_bending").Eval(ectx), 0, atol=1e-12)

@@ -302,12 +302,13 @@ def test_134_baud_is_refused():
 
 
 def test_stations_export_the_same_ports(emulator, tmp_path):
-    from diagrams.hardware_station import make_hardware_station
-    from diagrams.sim_station import make_sim_station
+    from diagrams.experiments.heart.scene import screen_scene
+    from diagrams.stations.hardware import make_hardware_station
+    from diagrams.stations.sim import make_sim_station
     from hardware_interface.cameras import OpenCvCamera
     from systems.sim_camera import SimCameraConfig
 
-    sim, _ = make_sim_station(camera=SimCameraConfig(), screen_height=0.9)
+    sim, _ = make_sim_station(camera=SimCameraConfig(), scene=screen_scene(0.9))
     emu = emulator(duration=2.0)
     video = _video(tmp_path)
     with open_link(emu, tmp_path) as link, OpenCvCamera(str(video)) as cam:
@@ -339,6 +340,7 @@ def test_teensy_systems_against_the_emulator(emulator, tmp_path):
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
+    from ckm_drake.params import RobotParams
     from systems.teensy_sink import TeensySink
     from systems.teensy_source import TeensySource
 
@@ -346,7 +348,7 @@ def test_teensy_systems_against_the_emulator(emulator, tmp_path):
     with open_link(emu, tmp_path) as link:
         enable(link)
         builder = DiagramBuilder()
-        sink = builder.AddSystem(TeensySink(link, period=0.01))
+        sink = builder.AddSystem(TeensySink(link, RobotParams().sliders, period=0.01))
         source = builder.AddSystem(TeensySource(link, period=0.01))
         builder.ExportInput(sink.GetInputPort("slider_setpoints"), "setpoints")
         builder.ExportOutput(source.GetOutputPort("slider_status"), "status")

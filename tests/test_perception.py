@@ -274,7 +274,7 @@ def test_eye_in_hand_camera_rides_on_the_tip():
     from ckm_drake.kinematics import Coordinates, forward_kinematics
     from ckm_drake.params import RobotParams
     from ckm_drake.plant import PlantParams
-    from diagrams.sim_station import make_sim_station
+    from diagrams.stations.sim import make_sim_station
 
     config = SimCameraConfig(parent_frame="camera", fps=10)
     station, ckm = make_sim_station(RobotParams(), PlantParams(mode="kinematic"), camera=config)
@@ -283,7 +283,7 @@ def test_eye_in_hand_camera_rides_on_the_tip():
     station.GetInputPort("robot.bending_command").FixValue(ctx, u)
     sensor = station.GetSubsystemByName("camera0.sensor")
     X_WC = sensor.body_pose_in_world_output_port().Eval(sensor.GetMyContextFromRoot(ctx))
-    X_WT = station.GetOutputPort("robot.X_WT").Eval(ctx)
+    X_WT = station.GetOutputPort("truth.X_WT").Eval(ctx)
     X_TC = ckm.plant.GetFrameByName("camera").GetFixedPoseInBodyFrame()
     np.testing.assert_allclose(X_WC.GetAsMatrix4(), (X_WT @ X_TC).GetAsMatrix4(), atol=1e-12)
     # and the tip is where the jointed model puts it, close to constant curvature

@@ -17,7 +17,7 @@ from ckm_drake.kinematics import (
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams, add_ckm_plant, bending_from_joint_angles, bending_joint_angles
 from ckm_drake.velocity_sim import PAPER_START_Q
-from diagrams.sim_station import add_sim_station
+from diagrams.stations.sim import add_sim_station
 
 ROBOT = RobotParams()
 
@@ -122,14 +122,14 @@ def test_tendon_mode_without_gravity_settles_at_the_commanded_shape(q_arc):
     """
     u = arc_to_bending_config(ROBOT, q_arc)
     diagram, context, _ = settle(u, gravity=False)
-    u_est = diagram.GetOutputPort("robot.estimated_bending").Eval(context)
+    u_est = diagram.GetOutputPort("truth.bending").Eval(context)
     for i in range(3):
         np.testing.assert_allclose(
             u_est[2 * i : 2 * i + 2],
             u[2 * i : 2 * i + 2],
             atol=0.02 * np.linalg.norm(u[2 * i : 2 * i + 2]) + 1e-3,
         )
-    tip = diagram.GetOutputPort("robot.X_WT").Eval(context).translation()
+    tip = diagram.GetOutputPort("truth.X_WT").Eval(context).translation()
     cc = forward_kinematics(ROBOT, u, Coordinates.BENDING)[:3, 3]
     compliance = sum(0.02 * np.linalg.norm(u[2 * i : 2 * i + 2]) * 0.17 * 0.67 for i in range(3))
     assert np.linalg.norm(tip - cc) < jointed_tip_error_bound(u) + compliance
@@ -142,7 +142,7 @@ def test_gravity_sag_is_reported_and_grows_with_payload():
     tips = {}
     for gravity, payload in ((False, 0.03), (True, 0.03), (True, 0.1)):
         diagram, context, _ = settle(u, gravity=gravity, payload_mass=payload)
-        tips[gravity, payload] = diagram.GetOutputPort("robot.X_WT").Eval(context).translation()
+        tips[gravity, payload] = diagram.GetOutputPort("truth.X_WT").Eval(context).translation()
     sag = np.linalg.norm(tips[True, 0.03] - tips[False, 0.03])
     heavier = np.linalg.norm(tips[True, 0.1] - tips[False, 0.03])
     print(f"tip sag at the paper's start pose: {sag * 1e3:.1f} mm (30 g), {heavier * 1e3:.1f} mm (100 g)")
@@ -161,7 +161,7 @@ def test_released_cable_goes_slack():
     assert abs(tension[0]) < 0.01  # slack: no tension
     assert np.all(tension[3:] > 0.9 * PlantParams().pretension)  # the other modules keep their pretension
     # Decoupled (spring sheaths): the distal modules stay straight to within 1 mrad of bending.
-    assert np.all(np.abs(diagram.GetOutputPort("robot.estimated_bending").Eval(context)[2:]) * 0.17 < 1e-3)
+    assert np.all(np.abs(diagram.GetOutputPort("truth.bending").Eval(context)[2:]) * 0.17 < 1e-3)
 
 
 def test_slider_past_travel_is_stopped_by_its_limit():
@@ -169,10 +169,10 @@ def test_slider_past_travel_is_stopped_by_its_limit():
     setpoints[2] = 0.08  # far past the 30 mm travel
     diagram, context, _ = settle(setpoints=setpoints, gravity=False, duration=1.0)
     sliders = diagram.GetOutputPort("robot.slider_status").Eval(context)
-    assert sliders[2] == pytest.approx(PlantParams().slider_travel, abs=2e-3)
+    assert sliders[2] == pytest.approx(ROBOT.sliders.travel, abs=2e-3)
     state = diagram.GetOutputPort("truth.plant_state").Eval(context)
     assert np.all(np.isfinite(state))
-    u_est = diagram.GetOutputPort("robot.estimated_bending").Eval(context)
+    u_est = diagram.GetOutputPort("truth.bending").Eval(context)
     assert np.degrees(np.hypot(*u_est[:2]) * 0.17) < 90
 
 

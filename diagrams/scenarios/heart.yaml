@@ -1,5 +1,10 @@
-# The heart-tracking experiment (paper section 3.3) with every default spelled out.
-# ckm heart --scenario diagrams/scenarios/heart.yaml, or override one field: --scenario-text '{gain: 3.0}'
+# The heart-tracking experiment (paper section 3.3) with every default spelled out (a test ties this file
+# to HeartScenario). ckm heart --scenario diagrams/scenarios/heart.yaml, or override one field:
+# --scenario-text '{gain: 3.0}'. station.backend: simulated | emulator | robot (--hardware sets it).
+station:
+  backend: simulated
+  port: ''
+  camera: ''
 robot:
   modules:
   - length: 0.17
@@ -33,6 +38,19 @@ robot:
     spring_travel: 0.02
     min_length: 0.15
     max_length: 0.19
+  sliders:
+    travel: 0.03
+    home_offsets: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  tools:
+    laser:
+      xyz: [0.0, 0.0, 0.04]
+      rpy_deg: [0.0, 0.0, 0.0]
+    camera:
+      xyz: [0.035, 0.0, 0.025]
+      rpy_deg: [0.0, 0.0, 0.0]
+    gripper:
+      xyz: [0.0, 0.0, 0.06]
+      rpy_deg: [0.0, 0.0, 0.0]
 plant:
   mode: tendon
   time_step: 0.002
@@ -45,7 +63,6 @@ plant:
   slider_mass: 0.15
   slider_kp: 1000000.0
   slider_kd: 1000.0
-  slider_travel: 0.03
   cross_mass: 0.003
   payload_mass: 0.03
   payload_offset: 0.02
@@ -70,6 +87,8 @@ heart_duration: 12.0
 approach_time: 2.0
 first_points: 0
 gain: 4.0
+controller: planar_map
+posture_gain: 1.0
 reference: path
 servo_rate: 30.0
 control_rate: 100.0

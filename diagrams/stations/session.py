@@ -1,16 +1,15 @@
 """Opens the robot for a session and always closes it: the Teensy link (or a spawned emulator) and the
-camera; faults cleared and the sliders homed before, disabled (stopped) after, also on an error or
-Ctrl-C. Each run in between enables the robot for its own duration (``Hardware.armed``)."""
+camera; faults cleared and the sliders homed before, disabled (stopped) after, also on an error, Ctrl-C,
+SIGTERM or SIGHUP. Each run in between enables the robot for its own duration (``Hardware.armed``)."""
 
 import contextlib
+import dataclasses
 import os
-import signal
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
-from diagrams.heart import Hardware
+from diagrams.signals import stop_signals_deferred
 from hardware_interface.cameras import OpenCvCamera, RealSenseCamera
 from hardware_interface.protocol import Command
 from hardware_interface.teensy_link import TeensyLink
@@ -26,6 +25,25 @@ def _warm_up() -> None:
 
     for coords in Coordinates:
         tool_jacobian(RobotParams(), np.zeros(9 if coords is Coordinates.ARC else 6) + 0.1, coords)
+
+
+@dataclasses.dataclass
+class Hardware:
+    """The real robot (or the emulator): its link and camera driver, opened by :func:`hardware_session`."""
+
+    link: TeensyLink
+    camera: object
+
+    @contextlib.contextmanager
+    def armed(self):
+        """Enabled for one diagram's run, disabled (sliders stopped) after it, also on an error: between
+        runs nothing streams set-points, and a disabled robot does not trip the watchdog meanwhile."""
+        self.link.command(Command.ENABLE)
+        try:
+            yield
+        finally:
+            with stop_signals_deferred():
+                self.link.command(Command.DISABLE)
 
 
 @contextlib.contextmanager
@@ -67,7 +85,7 @@ def hardware_session(port: str, camera: str, out_dir: str | Path):
             link.command(command)  # each run enables the robot for itself (Hardware.armed)
         yield Hardware(link, cam)
     finally:
-        with _sigint_deferred():  # a second Ctrl-C must not cut the clean-up short
+        with stop_signals_deferred():  # a second Ctrl-C or a SIGTERM must not cut the clean-up short
             if link is not None:
                 with contextlib.suppress(Exception):
                     link.command(Command.DISABLE)  # stops the sliders where they are
@@ -80,20 +98,3 @@ def hardware_session(port: str, camera: str, out_dir: str | Path):
                     emulator.wait(timeout=5)
                 except subprocess.TimeoutExpired:
                     emulator.kill()
-
-
-@contextlib.contextmanager
-def _sigint_deferred():
-    """Holds SIGINT back for the block (in the main thread; elsewhere it is not delivered anyway) and
-    raises the KeyboardInterrupt after it, unless one is already on its way."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    pressed = []
-    previous = signal.signal(signal.SIGINT, lambda *_: pressed.append(True))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if pressed and not isinstance(sys.exc_info()[1], KeyboardInterrupt):
-        raise KeyboardInterrupt

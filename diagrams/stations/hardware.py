@@ -1,6 +1,6 @@
 """The hardware station: the Teensy link and a real camera behind the simulated station's port names.
 
-Ports (the same as ``diagrams/sim_station.py``'s; a test compares them): input ``robot.slider_command``
+Ports (the same as ``diagrams/stations/sim.py``'s; a test compares them): input ``robot.slider_command``
 (9 set-points [m]); outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
 (6 [1/m], from the sliders by the inverse cable map), ``robot.X_WT`` (its tip pose), and
 ``camera0.rgb_image`` / ``camera0.image_time``. Hardware-only health signals are exported under
@@ -26,11 +26,10 @@ def make_hardware_station(
     *,
     period: float = 0.01,
     camera_period: float = 1 / 30,
-    travel: float = 0.030,
 ):
     """Returns (diagram, systems) where systems names the sink and source (for their counters)."""
     builder = DiagramBuilder()
-    sink = builder.AddNamedSystem("robot.teensy_sink", TeensySink(link, period=period, travel=travel))
+    sink = builder.AddNamedSystem("robot.teensy_sink", TeensySink(link, robot.sliders, period=period))
     source = builder.AddNamedSystem("robot.teensy_source", TeensySource(link, period=period))
     estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
     builder.Connect(source.GetOutputPort("slider_status"), estimator.GetInputPort("slider_status"))

@@ -1,31 +1,23 @@
 """The simulated station: the CKM plant with its adapters, cameras and scene, optionally in Meshcat.
 
-The station's ports are the same as the hardware station's (``diagrams/hardware_station.py``; a test
-compares them), so that a controller is wired once and runs against either:
+The station exports what the hardware can measure, under the hardware station's port names
+(``diagrams/stations/hardware.py``; a test compares them), so that a controller is wired once:
 
 - input ``robot.slider_command``: 9 slider set-points [m] (tendon mode), or ``robot.bending_command``:
   6 bending coordinates [1/m] (kinematic mode, for drawing);
-- outputs ``robot.slider_status`` (9 [m]), ``robot.estimated_bending`` (6 [1/m]), ``robot.X_WT`` (tip pose),
-  and with a camera ``camera0.rgb_image`` and ``camera0.image_time``.
+- outputs ``robot.slider_status`` (9 [m]: the slider joints' positions), ``robot.estimated_bending``
+  (6 [1/m]) and ``robot.X_WT`` (tip pose), both from the sliders by the same ``SliderStateEstimator`` as on
+  the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time``.
 
-Simulation-only ground truth is exported under ``truth.*`` (``truth.plant_state``, ``truth.p_WS``: the laser
-spot on the screen) and is never wired into a controller.
+The plant's truth is exported only under ``truth.*`` (``truth.plant_state``, ``truth.X_WT``,
+``truth.bending``, and what the experiment's scene adds, such as ``truth.p_WS``): for metrics and for the
+estimate's error, never for a controller.
 """
 
+from collections.abc import Callable
+
 import numpy as np
-from pydrake.geometry import (
-    Box,
-    GeometryInstance,
-    IllustrationProperties,
-    Meshcat,
-    MeshcatVisualizer,
-    MeshcatVisualizerParams,
-    PerceptionProperties,
-    RenderLabel,
-    Rgba,
-    Role,
-)
-from pydrake.math import RigidTransform
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Multiplexer
@@ -35,9 +27,12 @@ from ckm_drake.params import RobotParams
 from ckm_drake.plant import CkmPlant, PlantParams, add_ckm_plant
 from systems.bending_to_joint_positions import BendingToJointPositions
 from systems.ckm_state_reader import CkmStateReader
-from systems.laser_spot_projector import LaserSpotProjector
 from systems.sim_camera import SimCameraConfig, add_sim_camera
 from systems.slider_actuation import SliderActuation
+from systems.slider_state_estimator import SliderStateEstimator
+
+Scene = Callable[[DiagramBuilder, CkmPlant], None]
+"""Adds an experiment's objects (and their ``truth.*`` outputs) to the station being built."""
 
 
 def add_sim_station(
@@ -47,11 +42,11 @@ def add_sim_station(
     meshcat: Meshcat | None = None,
     *,
     camera: SimCameraConfig | None = None,
-    screen_height: float | None = None,
+    scene: Scene | None = None,
     meshcat_publish_period: float | None = None,
 ) -> CkmPlant:
-    """Adds the simulated robot (and, if given, a camera and a screen with the laser spot) to ``builder``
-    and exports the station's ports."""
+    """Adds the simulated robot (and, if given, the experiment's scene and a camera) to ``builder`` and
+    exports the station's ports."""
     robot = robot or RobotParams()
     ckm = add_ckm_plant(builder, robot, plant_params)
     plant: MultibodyPlant = ckm.plant
@@ -79,19 +74,16 @@ def add_sim_station(
         builder.Connect(mux.get_output_port(), reader.GetInputPort("plant_state"))
         builder.ExportInput(to_joints.GetInputPort("bending"), "robot.bending_command")
         builder.ExportOutput(mux.get_output_port(), "truth.plant_state")
-    builder.ExportOutput(reader.GetOutputPort("X_WT"), "robot.X_WT")
-    builder.ExportOutput(reader.GetOutputPort("estimated_bending"), "robot.estimated_bending")
+    builder.ExportOutput(reader.GetOutputPort("X_WT"), "truth.X_WT")
+    builder.ExportOutput(reader.GetOutputPort("estimated_bending"), "truth.bending")
     builder.ExportOutput(reader.GetOutputPort("slider_positions"), "robot.slider_status")
-    if screen_height is not None:
-        _add_screen(scene_graph, screen_height)
-        projector = builder.AddNamedSystem(
-            "laser.projector", LaserSpotProjector(plant, scene_graph, screen_height)
-        )
-        builder.Connect(plant.get_body_poses_output_port(), projector.GetInputPort("body_poses"))
-        builder.Connect(
-            projector.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(projector.source_id)
-        )
-        builder.ExportOutput(projector.GetOutputPort("p_WS"), "truth.p_WS")
+    if ckm.mode == "tendon":  # what the robot knows of itself: its sliders, as on the hardware
+        estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
+        builder.Connect(reader.GetOutputPort("slider_positions"), estimator.GetInputPort("slider_status"))
+        builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
+        builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
+    if scene is not None:
+        scene(builder, ckm)
     if camera is not None:
         rgb, stamp = add_sim_camera(builder, plant, scene_graph, camera, "camera0")
         builder.ExportOutput(rgb, "camera0.rgb_image")
@@ -111,17 +103,3 @@ def make_sim_station(robot: RobotParams | None = None, plant_params: PlantParams
     diagram = builder.Build()
     diagram.set_name("station")
     return diagram, ckm
-
-
-def _add_screen(scene_graph, height: float) -> None:
-    """A white screen whose top surface is the plane z = height."""
-    source = scene_graph.RegisterSource("screen")
-    screen = GeometryInstance(RigidTransform([0.0, 0.0, height - 0.001]), Box(0.6, 0.6, 0.002), "screen")
-    perception = PerceptionProperties()
-    perception.AddProperty("phong", "diffuse", Rgba(0.92, 0.92, 0.92, 1.0))
-    perception.AddProperty("label", "id", RenderLabel(1))
-    screen.set_perception_properties(perception)
-    illustration = IllustrationProperties()
-    illustration.AddProperty("phong", "diffuse", Rgba(0.92, 0.92, 0.92, 0.4))
-    screen.set_illustration_properties(illustration)
-    scene_graph.RegisterAnchoredGeometry(source, screen)

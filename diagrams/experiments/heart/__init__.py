@@ -1,0 +1,1 @@
+"""Eye-to-hand heart tracking (paper section 3.3, Table 4)."""

@@ -1,0 +1,395 @@
+"""Eye-to-hand heart tracking (paper section 3.3, Table 4), simulated end to end or on the robot.
+
+Scene: the robot stands vertically; a laser on its tip points up (+z) at a horizontal screen; a fixed
+camera 0.23 m above the screen looks down at it and sees the laser dot, which is drawn where the beam
+meets the screen. Loop, as on the real robot: image -> laser-dot detector -> eye-to-hand servo (pixel error
+-> tip velocity through the calibrated map of eq. 31) -> the shared actuation chain (velocity kinematics ->
+cable mapper -> sliders) -> the station (tendon plant with gravity, or the Teensy). The map is calibrated
+first by a calibration run. The loop closes only through the camera.
+"""
+
+import contextlib
+import dataclasses
+import gc
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import DiagramBuilder
+
+from ckm_drake.heart import PAPER_TABLE4, POINT_COUNTS, centred_heart, tracking_metrics
+from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics
+from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
+from ckm_drake.servo import FeatureMeasurement, Gain, ImageToRobotMap, fit_image_to_robot_map
+from diagrams import runner
+from diagrams.experiments.heart.report import average, format_table, plot_run, scenario_summary
+from diagrams.experiments.heart.scenario import HeartScenario
+from diagrams.experiments.heart.scene import screen_scene
+from diagrams.stations import make_station
+from diagrams.stations.session import Hardware, hardware_session
+from systems.eye_to_hand_servo import EyeToHandServo
+from systems.heart_reference import HeartReference
+from systems.laser_dot_detector import LaserDotDetector
+from systems.sim_camera import SimCameraConfig
+
+
+def laser_pose(scenario: HeartScenario) -> np.ndarray:
+    """X_TE of the laser on the tip, the same one the plant's "laser" frame has."""
+    return scenario.robot.tools.X_TE("laser")
+
+
+def screen_height(scenario: HeartScenario) -> float:
+    """Height of the screen: laser_to_screen above the straight robot's laser [m]."""
+    X_WE = forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ laser_pose(scenario)
+    return float(X_WE[2, 3]) + scenario.laser_to_screen
+
+
+def camera_config(scenario: HeartScenario, seed: int) -> SimCameraConfig:
+    """The fixed camera, camera_to_screen above the screen, with this run's noise seed."""
+    xyz = [0.0, 0.0, screen_height(scenario) + scenario.camera_to_screen]
+    return dataclasses.replace(scenario.camera, seed=seed, xyz=xyz)
+
+
+def _features(m: FeatureMeasurement) -> list[float]:
+    return [*(m.pixels[0] if m.valid else [np.nan, np.nan]), float(m.valid)]
+
+
+def _log_inputs(cam: SimCameraConfig) -> list[runner.LogInput]:
+    intrinsics, X_CW = cam.intrinsics(), cam.X_PC().inverse()
+
+    def project(p_WS) -> list[float]:  # where the camera would see the true dot
+        if not np.all(np.isfinite(p_WS)):
+            return [np.nan, np.nan]
+        return list(intrinsics.project((X_CW @ np.asarray(p_WS)).reshape(1, 3))[0])
+
+    return [
+        runner.LogInput("target_index", ["target_index"]),
+        runner.LogInput("target", ["target_x", "target_y"]),
+        runner.LogInput("features", ["dot_x", "dot_y", "valid"], FeatureMeasurement(), _features),
+        runner.LogInput("p_WS", ["true_x", "true_y"], convert=project, size=3),
+        runner.LogInput("saturated", ["saturated"]),
+        *runner.ESTIMATE_INPUTS,
+    ]
+
+
+def _controller(builder: DiagramBuilder, station, scenario: HeartScenario, image_map: ImageToRobotMap):
+    """The eye-to-hand servo on the shared actuation chain; returns the velocity kinematics."""
+    if scenario.controller == "planar_map":
+        config, size, posture = ResolvedRateConfig(task=Task.PAPER, rows=[0, 1, 3, 4]), 4, 0.0
+    else:  # laser_ray
+        config = ResolvedRateConfig(task=Task.LASER_DOT, plane_height=screen_height(scenario))
+        size, posture = 2, scenario.posture_gain
+    servo = builder.AddNamedSystem(
+        "control.eye_to_hand",
+        EyeToHandServo(
+            image_map,
+            Gain(scenario.gain, scenario.gain),
+            period=1.0 / scenario.servo_rate,
+            task_size=size,
+            offset=2e-4,
+        ),
+    )
+    vk = runner.add_actuation(
+        builder,
+        station,
+        scenario.robot,
+        period=1.0 / scenario.control_rate,
+        max_rate=scenario.slider_max_rate,
+        q0=np.zeros(6),
+        task=config.task,
+        X_TE=laser_pose(scenario),
+        config=config,
+        posture_gain=posture,
+        q_rest=np.zeros(6),
+    )
+    builder.Connect(servo.GetOutputPort("task_velocity"), vk.GetInputPort("task_velocity"))
+    return servo, vk
+
+
+def build(
+    scenario: HeartScenario,
+    *,
+    seed: int,
+    image_map: ImageToRobotMap | None,
+    points,
+    sink=None,
+    meshcat: Meshcat | None = None,
+    hardware: Hardware | None = None,
+):
+    """Station + detector + controller as a Diagram: with ``image_map`` the closed loop, without it the
+    calibration rig, whose ``arc_command`` input takes the arc parameters to hold. Returns (diagram, camera
+    config)."""
+    builder = DiagramBuilder()
+    cam = camera_config(scenario, seed)
+    station = builder.AddNamedSystem(
+        "station",
+        make_station(
+            scenario.station,
+            scenario.robot,
+            scenario.plant,
+            cam,
+            control_period=1.0 / scenario.control_rate,
+            hardware=hardware,
+            scene=screen_scene(screen_height(scenario)),
+            meshcat=meshcat,
+            meshcat_publish_period=scenario.meshcat_publish_period,
+        ),
+    )
+    frame = 1.0 / cam.fps
+    detector = builder.AddNamedSystem("camera0.laser_detector", LaserDotDetector(frame, offset=1e-4))
+    builder.Connect(station.GetOutputPort("camera0.rgb_image"), detector.GetInputPort("rgb_image"))
+    builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
+    reference = builder.AddNamedSystem(
+        "reference.heart",
+        HeartReference(points, scenario.approach_time, scenario.heart_duration, scenario.reference),
+    )
+    if image_map is None:
+        mapper = runner.add_cable_mapper(
+            builder,
+            station,
+            scenario.robot,
+            period=1.0 / scenario.control_rate,
+            max_rate=scenario.slider_max_rate,
+        )
+        builder.ExportInput(mapper.GetInputPort("arc_parameters"), "arc_command")
+        saturated = runner.nan_source(builder, "log.no_servo", 1)
+    else:
+        servo, vk = _controller(builder, station, scenario, image_map)
+        builder.Connect(detector.GetOutputPort("features"), servo.GetInputPort("features"))
+        for port in ("desired_feature", "desired_feature_rate"):
+            builder.Connect(reference.GetOutputPort(port), servo.GetInputPort(port))
+        saturated = vk.GetOutputPort("saturated")
+    if sink is not None:
+        logger = builder.AddNamedSystem("log.frames", runner.FrameLogger(_log_inputs(cam), frame, 3e-4, sink))
+        builder.Connect(detector.GetOutputPort("features"), logger.GetInputPort("features"))
+        builder.Connect(reference.GetOutputPort("target"), logger.GetInputPort("target"))
+        builder.Connect(reference.GetOutputPort("target_index"), logger.GetInputPort("target_index"))
+        builder.Connect(saturated, logger.GetInputPort("saturated"))
+        truth = (
+            station.GetOutputPort("truth.p_WS")
+            if station.HasOutputPort("truth.p_WS")
+            else runner.nan_source(builder, "log.no_spot_truth", 3)
+        )
+        builder.Connect(truth, logger.GetInputPort("p_WS"))
+        runner.connect_estimate_logging(builder, station, logger)
+    builder.ExportOutput(detector.GetOutputPort("features"), "features")
+    if station.HasOutputPort("hardware.link_ok"):
+        builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
+    return builder.Build(), cam
+
+
+def calibrate(scenario: HeartScenario, progress=None, hardware: Hardware | None = None) -> ImageToRobotMap:
+    """Moves the tip over a grid, records where the camera sees the dot, fits eq. 31 by least squares.
+
+    The robot coordinates of each pose are what the controller believes: the forward kinematics of the
+    commanded arc parameters (the real robot has nothing else); gravity sag and the cables' compliance
+    are in the images, so the fit absorbs their linear part and its residual reports the rest.
+    """
+    diagram, _ = build(scenario, seed=12345, image_map=None, points=np.zeros((1, 2)), hardware=hardware)
+    simulator = runner.make_simulator(diagram, scenario.station.on_hardware)
+    ctx = simulator.get_mutable_context()
+    port = diagram.GetInputPort("arc_command")
+    laser = laser_pose(scenario)
+    p0 = (forward_kinematics(scenario.robot, np.zeros(6), Coordinates.BENDING) @ laser)[:3, 3]
+    grid = [(dx, dy) for dx in scenario.calibration_offsets for dy in scenario.calibration_offsets]
+    arcs, u = [], np.zeros(6)
+    for dx, dy in grid:  # all poses first: on the robot the diagram must not pause between them
+        u = inverse_kinematics(
+            scenario.robot, p0 + [dx, dy, 0.0], tool_axis_target=[0, 0, 1], q0=u, X_TE=laser, tolerance=1e-3
+        )
+        arcs.append(bending_to_arc_config(scenario.robot, u))
+    pixels, robot_xy = [], []
+    with hardware.armed() if hardware else contextlib.nullcontext():
+        for k, arc in enumerate(arcs):
+            port.FixValue(ctx, arc)
+            runner.advance(simulator, diagram, ctx.get_time() + scenario.calibration_settle)
+            m = diagram.GetOutputPort("features").Eval(ctx)
+            if m.valid:
+                pixels.append(m.pixels[0])
+                robot_xy.append((forward_kinematics(scenario.robot, arc) @ laser)[:2, 3])
+            if progress:
+                progress(f"calibration {k + 1}/{len(grid)}")
+    if len(pixels) < 3:
+        raise RuntimeError(
+            f"calibration: the camera saw the laser dot at {len(pixels)} of {len(grid)} poses; 3 needed"
+        )
+    return fit_image_to_robot_map(pixels, robot_xy)
+
+
+def run_once(
+    scenario: HeartScenario,
+    num_points: int,
+    image_map: ImageToRobotMap,
+    *,
+    seed: int,
+    out_dir: Path,
+    tag: str,
+    record: bool = False,
+    progress=None,
+    hardware: Hardware | None = None,
+) -> tuple[dict, np.ndarray]:
+    """One heart run; writes ``{tag}.csv`` row by row (kept if the run fails) and returns its metrics and
+    its rows."""
+    intr = scenario.camera.intrinsics()
+    points = centred_heart(num_points, (intr.cx, intr.cy))
+    if scenario.first_points:
+        points = points[: scenario.first_points]
+    duration = scenario.heart_duration * len(points) / num_points
+    end = scenario.approach_time + duration
+    cam = camera_config(scenario, seed)
+    columns = runner.log_columns(_log_inputs(cam))
+    meshcat = runner.new_meshcat(record)
+    with runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows):
+        diagram, _ = build(
+            scenario,
+            seed=seed,
+            image_map=image_map,
+            points=points,
+            sink=sink,
+            meshcat=meshcat,
+            hardware=hardware,
+        )
+        simulator = runner.make_simulator(diagram, scenario.station.on_hardware)
+        wall = time.perf_counter()
+        try:
+            with (
+                runner.meshcat_recording(meshcat, out_dir / f"{tag}.html"),
+                hardware.armed() if hardware else contextlib.nullcontext(),
+            ):
+                runner.advance(simulator, diagram, end, tag=tag, progress=progress)
+        finally:
+            wall = time.perf_counter() - wall
+    data = np.array(rows, float).reshape(-1, len(columns))
+    metrics = heart_metrics(data, columns, len(points))
+    metrics.update(
+        {
+            "seed": seed,
+            "points": int(len(points)),
+            "wall_s": wall,
+            "real_time_factor": end / wall,
+            "csv": str(out_dir / f"{tag}.csv"),
+        }
+    )
+    del diagram, simulator
+    gc.collect()
+    return metrics, data
+
+
+def heart_metrics(data: np.ndarray, columns: list[str], num_points: int) -> dict:
+    """Table 4's figures over the frames from the first target to the last, and the estimate's error."""
+    col = {c: data[:, k] for k, c in enumerate(columns)}
+    on_heart = (col["target_index"] >= 0) & (col["target_index"] < num_points)
+    tracked = on_heart & (col["valid"] > 0)
+    target = np.stack([col["target_x"], col["target_y"]], 1)
+    dot = np.stack([col["dot_x"], col["dot_y"]], 1)
+    true = np.stack([col["true_x"], col["true_y"]], 1)
+    if not tracked.any():
+        raise RuntimeError("the camera never saw the laser dot during the heart: no frames to measure")
+    metrics = tracking_metrics(dot[tracked] - target[tracked])
+    true_e = true[tracked] - target[tracked]
+    det_e = dot[tracked] - true[tracked]
+    has_truth = np.isfinite(true_e).all(1).any()
+    metrics.update(
+        {
+            "missed_frames": int(on_heart.sum() - tracked.sum()),
+            "true_rmse": float(np.sqrt(np.nanmean(np.sum(true_e**2, 1)))) if has_truth else None,
+            "detection_rmse": float(np.sqrt(np.nanmean(np.sum(det_e**2, 1)))) if has_truth else None,
+            "saturated_frames": int(np.nansum(col["saturated"][tracked])),
+            "estimate_error": runner.estimate_error(data, columns),
+        }
+    )
+    return metrics
+
+
+def _run_job(args) -> tuple[int, dict]:
+    scenario, n, image_map, seed, out, tag, record = args
+    metrics, data = run_once(scenario, n, image_map, seed=seed, out_dir=out, tag=tag, record=record)
+    if record:
+        plot_run(out / f"heart_{n}.png", data, n)
+    return n, metrics
+
+
+def run_heart(
+    scenario: HeartScenario,
+    point_counts,
+    runs: int,
+    seed: int,
+    out_dir: str | Path,
+    json_path: str | Path | None = None,
+    record: bool = True,
+    jobs: int = 2,
+    quiet: bool = False,
+):
+    """Calibrates, runs every point count ``runs`` times (``jobs`` processes in simulation, one after the
+    other on the robot), writes files. Returns (payload, table text).
+
+    Every run writes its CSV as it goes. The JSON is written at the end, also when a run fails or a signal
+    ends the command, with every finished run; one that finished none leaves an earlier JSON alone.
+    """
+    for n in point_counts:
+        if n not in POINT_COUNTS:
+            raise ValueError(f"--points {n}; allowed: {', '.join(map(str, sorted(POINT_COUNTS)))} (Table 4)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    json_file = Path(json_path) if json_path else out / "heart.json"
+    progress = None if quiet else runner.Progress()
+    payload = {"experiment": "heart_tracking", "scenario": scenario_summary(scenario), "results": {}}
+    finished: dict[int, list] = {n: [] for n in point_counts}
+    total = len(point_counts) * runs
+    status = "failed"
+    with (
+        hardware_session(scenario.station.link_port, scenario.station.camera, out)
+        if scenario.station.on_hardware
+        else contextlib.nullcontext()
+    ) as hardware:
+        try:
+            image_map = calibrate(scenario, progress, hardware)
+            payload["calibration"] = {
+                "R": image_map.R.tolist(),
+                "T": image_map.T.tolist(),
+                "residual_rms_m": image_map.residual_rms,
+            }
+            work = [
+                (scenario, n, image_map, seed + k, out, f"heart_{n}_run{k + 1}", record and k == 0)
+                for n in point_counts
+                for k in range(runs)
+            ]
+            if hardware is not None:  # one robot: the runs take turns, recorded by nothing but the CSV
+                results = (
+                    (
+                        w[1],
+                        run_once(
+                            *w[:3], seed=w[3], out_dir=w[4], tag=w[5], progress=progress, hardware=hardware
+                        )[0],
+                    )
+                    for w in work
+                )
+            else:
+                results = runner.run_parallel(_run_job, work, jobs)
+            for done, (n, metrics) in enumerate(results, 1):
+                finished[n].append(metrics)
+                if progress:
+                    progress(f"{done}/{total} runs; {n} points, RMSE {metrics['rmse']:.2f} px")
+            status = "complete"
+        except KeyboardInterrupt as e:
+            status = f"interrupted ({e})" if str(e) else "interrupted"
+            raise
+        finally:
+            if progress:
+                progress.done()
+            for n, res in finished.items():
+                res.sort(key=lambda m: m["seed"])
+                if res:
+                    payload["results"][str(n)] = {
+                        "runs": res,
+                        "average": average(res),
+                        "paper": PAPER_TABLE4[n],
+                    }
+            payload["status"] = status
+            payload["finished_runs"] = sum(len(r) for r in finished.values())
+            payload["planned_runs"] = total
+            if payload["finished_runs"] or "calibration" in payload or status == "complete":
+                runner.write_json(json_file, payload)
+    table = format_table(payload["results"])
+    return payload, f"{table}\n\nwrote {json_file} and heart_*.csv/.png/.html in {out}"

@@ -1,0 +1,273 @@
+"""What every experiment shares: the actuation chain, the frame logger and its CSV, the run loop on either
+station, the Meshcat recording, the progress line, parallel runs and the results file.
+
+An experiment adds only its front end (detector -> servo), its reference or task sequencer, its scene and
+its metrics; see ``diagrams/experiments/heart/``.
+"""
+
+import contextlib
+import csv
+import ctypes
+import dataclasses
+import json
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
+from ckm_drake.params import RobotParams
+from systems.cable_mapper import CableMapper
+from systems.velocity_kinematics import VelocityKinematics
+
+# --- the actuation chain ----------------------------------------------------------------------------------
+
+
+def add_cable_mapper(builder: DiagramBuilder, station, robot: RobotParams, *, period: float, max_rate: float):
+    """Cable mapper -> the station's sliders; returns the mapper (its ``arc_parameters`` input is free)."""
+    mapper = builder.AddNamedSystem(
+        "control.cable_mapper", CableMapper(robot, period=period, max_rate=max_rate)
+    )
+    builder.Connect(mapper.GetOutputPort("slider_setpoints"), station.GetInputPort("robot.slider_command"))
+    return mapper
+
+
+def add_actuation(
+    builder: DiagramBuilder, station, robot: RobotParams, *, period: float, max_rate: float, **vk_kwargs
+) -> VelocityKinematics:
+    """Velocity kinematics -> cable mapper -> the station's sliders; returns the velocity kinematics, whose
+    ``task_velocity`` input the experiment's servo drives (``vk_kwargs`` go to VelocityKinematics)."""
+    vk = builder.AddNamedSystem(
+        "control.velocity_kinematics", VelocityKinematics(robot, period=period, **vk_kwargs)
+    )
+    mapper = add_cable_mapper(builder, station, robot, period=period, max_rate=max_rate)
+    builder.Connect(vk.GetOutputPort("arc_parameters"), mapper.GetInputPort("arc_parameters"))
+    return vk
+
+
+# --- the frame logger -------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class LogInput:
+    """One input of the frame logger: a vector port of ``size`` (default ``len(columns)``), or with a
+    ``model`` an abstract one; ``convert`` turns its value into ``len(columns)`` numbers."""
+
+    name: str
+    columns: list[str]
+    model: object = None
+    """For an abstract input: a model value (e.g. ``RigidTransform()``)."""
+    convert: Callable | None = None
+    size: int | None = None
+
+
+def pose_position(X: RigidTransform) -> list[float]:
+    return list(X.translation())
+
+
+ESTIMATE_INPUTS = [
+    LogInput("X_WT_estimated", ["est_x", "est_y", "est_z"], RigidTransform(), pose_position),
+    LogInput("X_WT_true", ["tip_x", "tip_y", "tip_z"], RigidTransform(), pose_position),
+]
+"""The tip as the robot estimates it (``robot.X_WT``) and as it is (``truth.X_WT``; NaN on hardware)."""
+
+
+class FrameLogger(LeafSystem):
+    """Hands one row per period to ``sink``: the time, then every input's columns.
+
+    .. pydrake_system::
+
+        name: FrameLogger
+        input_ports:
+        - (one per LogInput)
+
+    A publish event, so it never changes the simulation.
+    """
+
+    def __init__(self, inputs: list[LogInput], period: float, offset: float, sink: Callable):
+        super().__init__()
+        self._sink = sink
+        self._ports = []
+        for item in inputs:
+            if item.model is None:
+                port = self.DeclareVectorInputPort(item.name, item.size or len(item.columns))
+            else:
+                port = self.DeclareAbstractInputPort(item.name, AbstractValue.Make(item.model))
+            self._ports.append((port, item.convert))
+        self.DeclarePeriodicPublishEvent(period, offset, self._publish)
+
+    def _publish(self, context) -> None:
+        row = [context.get_time()]
+        for port, convert in self._ports:
+            value = port.Eval(context)
+            row += list(convert(value)) if convert else list(value)
+        self._sink(row)
+
+
+def log_columns(inputs: list[LogInput]) -> list[str]:
+    return ["t_s"] + [c for item in inputs for c in item.columns]
+
+
+def connect_estimate_logging(builder: DiagramBuilder, station, logger) -> None:
+    """Wires :data:`ESTIMATE_INPUTS`: the truth where the station has it, NaN where it does not."""
+    builder.Connect(station.GetOutputPort("robot.X_WT"), logger.GetInputPort("X_WT_estimated"))
+    if station.HasOutputPort("truth.X_WT"):
+        builder.Connect(station.GetOutputPort("truth.X_WT"), logger.GetInputPort("X_WT_true"))
+    else:  # the hardware has no ground truth
+        unknown = builder.AddNamedSystem("log.no_truth", _ConstantPose(np.full(3, np.nan)))
+        builder.Connect(unknown.get_output_port(), logger.GetInputPort("X_WT_true"))
+
+
+def nan_source(builder: DiagramBuilder, name: str, size: int):
+    """A constant NaN vector: a logged quantity the station cannot measure."""
+    return builder.AddNamedSystem(name, ConstantVectorSource(np.full(size, np.nan))).get_output_port()
+
+
+class _ConstantPose(LeafSystem):
+    """A pose output whose translation is ``p`` (NaN for 'unknown')."""
+
+    def __init__(self, p):
+        super().__init__()
+        X = RigidTransform()
+        X.set_translation(np.asarray(p, float))
+        self.DeclareAbstractOutputPort("X", lambda: AbstractValue.Make(X), lambda c, o: o.set_value(X))
+
+
+@contextlib.contextmanager
+def csv_log(path: Path, columns: list[str]) -> Iterator[tuple[Callable, list]]:
+    """Yields (sink, rows): each row goes to ``path`` at once (flushed, so a failed or interrupted run
+    keeps what it did) and into ``rows`` for the metrics."""
+    rows: list = []
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(columns)
+        f.flush()
+
+        def sink(row) -> None:
+            rows.append(row)
+            writer.writerow(row)
+            f.flush()
+
+        yield sink, rows
+
+
+def estimate_error(data: np.ndarray, columns: list[str]) -> dict:
+    """The slider-based tip estimate against the truth, over every logged row: Euclidean error [mm], RMS
+    and max (None on hardware, which has no truth)."""
+    est = data[:, [columns.index(c) for c in ("est_x", "est_y", "est_z")]]
+    true = data[:, [columns.index(c) for c in ("tip_x", "tip_y", "tip_z")]]
+    e = np.linalg.norm(est - true, axis=1) * 1000
+    e = e[np.isfinite(e)]
+    if not len(e):
+        return {"tip_rms_mm": None, "tip_max_mm": None}
+    return {"tip_rms_mm": float(np.sqrt(np.mean(e**2))), "tip_max_mm": float(e.max())}
+
+
+# --- the run loop ---------------------------------------------------------------------------------------
+
+
+class LinkLostError(RuntimeError):
+    """The Teensy link dropped, or the device latched a fault, during a run on the robot."""
+
+
+def make_simulator(diagram, on_hardware: bool) -> Simulator:
+    simulator = Simulator(diagram)
+    if on_hardware:
+        simulator.set_target_realtime_rate(1.0)  # the diagram's clock is the wall clock
+    return simulator
+
+
+def advance(simulator: Simulator, diagram, end: float, *, tag: str = "", progress=None) -> None:
+    """Runs to ``end`` [s]; with a station that exports ``hardware.link_ok``, in short steps that stop the
+    run (:class:`LinkLostError`) when the link or a fault drops."""
+    ctx = simulator.get_mutable_context()
+    watch_link = diagram.HasOutputPort("hardware.link_ok")
+    chunk = 0.1 if watch_link else 0.5
+    while ctx.get_time() < end - 1e-9:
+        simulator.AdvanceTo(min(end, ctx.get_time() + chunk))
+        if progress:
+            progress(f"{tag}: {ctx.get_time():5.1f} / {end:.1f} s")
+        if (
+            watch_link
+            and ctx.get_time() > 0.5
+            and diagram.GetOutputPort("hardware.link_ok").Eval(ctx)[0] < 0.5
+        ):
+            raise LinkLostError("the Teensy link is lost or a fault is latched: run stopped")
+
+
+def new_meshcat(record: bool) -> Meshcat | None:
+    """A localhost Meshcat for a recording, or None."""
+    return Meshcat(MeshcatParams(host="localhost")) if record else None
+
+
+@contextlib.contextmanager
+def meshcat_recording(meshcat: Meshcat | None, path: Path):
+    """Records the block and writes a self-contained HTML file to ``path``, also when it fails."""
+    if meshcat is None:
+        yield
+        return
+    meshcat.StartRecording()
+    try:
+        yield
+    finally:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        path.write_text(meshcat.StaticHtml())
+
+
+# --- progress, results, parallel runs --------------------------------------------------------------------
+
+
+class Progress:
+    """A one-line progress display on stderr."""
+
+    def __init__(self):
+        self._start = time.monotonic()
+
+    def __call__(self, text: str) -> None:
+        print(f"\r[{time.monotonic() - self._start:6.0f} s] {text:60s}", end="", file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        print(file=sys.stderr)
+
+
+def write_json(path: Path, payload: dict) -> None:
+    """Writes ``payload`` to ``path`` whole or not at all (a temporary file renamed over it)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(payload, indent=1))
+    os.replace(tmp, path)
+
+
+def _worker_init() -> None:
+    """A worker ends with its parent (Linux) and leaves Ctrl-C to it: the parent stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+def run_parallel(func: Callable, work: Iterable, jobs: int) -> Iterator:
+    """``func(w)`` for every ``w``, in ``jobs`` processes (in this one if 1), yielded as each finishes.
+
+    Closing the generator (a finished loop, an error in a worker, Ctrl-C, SIGTERM or SIGHUP in the parent)
+    terminates the workers at once: no new run starts and no process is left behind."""
+    work = list(work)
+    if jobs == 1 or len(work) <= 1:
+        for w in work:
+            yield func(w)
+        return
+    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(work)), initializer=_worker_init)
+    try:
+        yield from pool.imap_unordered(func, work)
+    finally:
+        pool.terminate()
+        pool.join()

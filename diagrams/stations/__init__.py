@@ -1,0 +1,90 @@
+"""One station factory for every experiment, chosen by the scenario's typed backend.
+
+- ``simulated``: the MultibodyPlant robot, its rendered camera and the experiment's scene
+  (``diagrams/stations/sim.py``), on simulated time;
+- ``emulator``: the hardware station against a Teensy emulator spawned for the run (a dry run of the robot
+  PC's program), on the wall clock;
+- ``robot``: the hardware station against the Teensy on ``port`` and the real camera, on the wall clock.
+
+Both kinds export the same ``robot.*`` and ``camera0.*`` ports; the simulation adds ``truth.*``, the
+hardware ``hardware.*``.
+"""
+
+import dataclasses
+import enum
+
+from pydrake.geometry import Meshcat
+
+from ckm_drake.params import RobotParams
+from ckm_drake.plant import PlantParams
+from diagrams.stations.session import Hardware
+from systems.sim_camera import SimCameraConfig
+
+
+class Backend(enum.StrEnum):
+    SIMULATED = "simulated"
+    EMULATOR = "emulator"
+    ROBOT = "robot"
+
+
+@dataclasses.dataclass
+class StationConfig:
+    """Which station a scenario runs on."""
+
+    backend: str = "simulated"
+    """'simulated', 'emulator' (dry run: the hardware station against a spawned Teensy emulator) or
+    'robot'."""
+    port: str = ""
+    """The Teensy's serial port (backend 'robot'), e.g. /dev/ttyACM0."""
+    camera: str = ""
+    """The real camera (backends 'emulator' and 'robot'): a device index, a video file, a stream URL or
+    'realsense'."""
+
+    @property
+    def kind(self) -> Backend:
+        return Backend(self.backend)
+
+    @property
+    def on_hardware(self) -> bool:
+        return self.kind is not Backend.SIMULATED
+
+    @property
+    def link_port(self) -> str:
+        """What :func:`diagrams.stations.session.hardware_session` opens."""
+        return "emulator" if self.kind is Backend.EMULATOR else self.port
+
+
+def make_station(
+    config: StationConfig,
+    robot: RobotParams,
+    plant: PlantParams,
+    camera: SimCameraConfig,
+    *,
+    control_period: float,
+    hardware: Hardware | None = None,
+    scene=None,
+    meshcat: Meshcat | None = None,
+    meshcat_publish_period: float | None = None,
+):
+    """The station Diagram (named "station") for ``config``'s backend. The hardware backends need the
+    opened ``hardware``; the simulated one adds ``scene`` (the experiment's objects) and ``camera``."""
+    if config.on_hardware:
+        from diagrams.stations.hardware import make_hardware_station
+
+        if hardware is None:
+            raise ValueError(f"station.backend = {config.backend!r} needs an opened hardware session")
+        diagram, _ = make_hardware_station(
+            robot, hardware.link, hardware.camera, period=control_period, camera_period=1.0 / camera.fps
+        )
+        return diagram
+    from diagrams.stations.sim import make_sim_station
+
+    diagram, _ = make_sim_station(
+        robot,
+        plant,
+        camera=camera,
+        scene=scene,
+        meshcat=meshcat,
+        meshcat_publish_period=meshcat_publish_period,
+    )
+    return diagram
