@@ -13,6 +13,12 @@ from systems.sim_camera import SimCameraConfig
 PLANT_MODES = ("tendon", "kinematic")
 
 
+def one_line(error: Exception) -> str:
+    """An exception's message on one line (YAML and Drake errors span several)."""
+    text = " ".join(str(error).split())
+    return text or type(error).__name__
+
+
 def check_fields(obj, prefix: str, *, positive=(), non_negative=(), choices=None, probabilities=()) -> None:
     """Every number of ``obj`` (a dataclass) finite; the named fields > 0, >= 0, in their choices, in
     [0, 1]."""

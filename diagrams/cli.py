@@ -18,10 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.checks import (
-    writable_dir,
-    writable_file,
-)
+from diagrams.checks import one_line, writable_dir, writable_file
 from diagrams.signals import Stopped, install_stop_handlers
 
 NUMBER_LIST_OPTIONS = ("--q", "--target", "--axis")
@@ -106,10 +103,8 @@ def _params(args):
         raise CliError(f"--robot {args.robot}: no such file")
     try:
         return load_robot_params(args.robot)
-    except (RuntimeError, TypeError) as e:
-        raise CliError(f"--robot {args.robot}: {str(e).strip().splitlines()[0]}") from e
-    except ValueError as e:
-        raise CliError(f"--robot {args.robot}: {e}") from e
+    except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields, wrong types and bad values alike
+        raise CliError(f"--robot {args.robot}: {one_line(e)}") from e
 
 
 def _emit(args, payload: dict, text: str) -> None:
@@ -419,6 +414,7 @@ def _join_number_lists(argv: list[str]) -> list[str]:
 
 
 def _fail(argv: list[str], command: str, message: str, status: int = 2, kind: str = "error") -> int:
+    message = " ".join(message.split())
     print(f"ckm{' ' + command if command else ''}: {kind}: {message}", file=sys.stderr)
     if any(a == "--json" or a.startswith("--json=") for a in argv):
         print(json.dumps({"error": message, "kind": kind, "command": command, "exit_status": status}))

@@ -7,7 +7,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from ckm_drake.params import RobotParams, validate_robot_params
 from ckm_drake.plant import PlantParams
-from diagrams.checks import check_camera, check_fields, check_plant, check_station
+from diagrams.checks import check_camera, check_fields, check_plant, check_station, one_line
 from diagrams.stations import StationConfig
 from systems.sim_camera import SimCameraConfig
 
@@ -73,9 +73,8 @@ def load_scenario(path: str | Path | None = None, text: str | None = None) -> He
             scenario = yaml_load_typed(
                 schema=HeartScenario, defaults=scenario, **{k: str(v) for k, v in kwargs.items()}
             )
-        except (RuntimeError, TypeError, ValueError) as e:
-            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-            raise ValueError(f"{option}: {first}") from e
+        except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields and wrong types alike
+            raise ValueError(f"{option}: {one_line(e)}") from e
     validate_scenario(scenario)
     return scenario
 
@@ -90,6 +89,7 @@ def validate_scenario(s: HeartScenario) -> None:
         s,
         "",
         positive=[
+            "gain",
             "laser_to_screen",
             "camera_to_screen",
             "heart_duration",
@@ -99,11 +99,9 @@ def validate_scenario(s: HeartScenario) -> None:
             "calibration_settle",
             "meshcat_publish_period",
         ],
-        non_negative=["approach_time", "gain", "posture_gain", "first_points"],
+        non_negative=["approach_time", "posture_gain", "first_points"],
         choices={"controller": CONTROLLERS, "reference": REFERENCES},
     )
-    if not s.gain > 0:
-        raise ValueError(f"gain = {s.gain}; allowed: a finite number > 0 [1/s]")
     if not s.calibration_offsets or len(set(s.calibration_offsets)) < 2:
         raise ValueError(
             f"calibration_offsets = {s.calibration_offsets}; allowed: at least 2 different offsets [m]"

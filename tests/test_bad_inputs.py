@@ -1,0 +1,275 @@
+"""Every subcommand refuses bad input before any work starts: exit 2, one line naming the option or field,
+the bad value and the allowed range; never a traceback; nothing written, nothing an earlier run left lost."""
+
+import json
+import signal
+
+import pytest
+
+from diagrams.cli import main
+
+SHORT = "{heart_duration: 7.0, first_points: 2, approach_time: 0.2, calibration_settle: 0.2}"
+Q = "0,3,0.17,1.57,2,0.17,1.57,1,0.17"
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Runs ``ckm`` in this process (fast), restoring the signal handlers it installs."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+
+    def run(*argv):
+        status = main([str(a) for a in argv])
+        out = capsys.readouterr()
+        return status, out.out, out.err
+
+    yield run
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+def robot_yaml(tmp_path, text):
+    path = tmp_path / "robot.yaml"
+    path.write_text(text)
+    return path
+
+
+BAD = [
+    # (argv, what the one line must say)
+    (["fk", "--q", "0,1,2"], "--q: expected 9 comma-separated numbers; got 3"),
+    (["fk", "--q", "nan,3,0.17,1.57,2,0.17,1.57,1,0.17"], "--q nan,3"),
+    (["fk", "--q", "0,inf,0.17,1.57,2,0.17,1.57,1,0.17"], "finite numbers"),
+    (["fk", "--q", "0,9.3,0.17,0,0,0.17,0,0,0.17"], "bending angle"),
+    (["fk", "--q", "0,-3,0.17,0,0,0.17,0,0,0.17"], "kappa must be >= 0"),
+    (["fk"], "the following arguments are required: --q"),
+    (["ik", "--target", "1,1,0"], "no configuration inside the limits"),
+    (["ik", "--target", "nan,0,0.6"], "finite numbers"),
+    (["ik", "--target", "0.1,0,0.6", "--axis", "0,0,0"], "--axis 0,0,0: allowed: a non-zero direction"),
+    (["cables", "--q", "a,b"], "--q 'a,b': expected 9"),
+    (["velocity", "--dt", "0"], "argument --dt: 0; allowed: > 0"),
+    (["velocity", "--dt", "-1"], "argument --dt: -1; allowed: > 0"),
+    (["velocity", "--dt", "nan"], "argument --dt: nan; allowed: a finite number"),
+    (["velocity", "--duration", "inf"], "argument --duration: inf; allowed: a finite number"),
+    (["velocity", "--dt", "0.5", "--duration", "0.4"], "--dt 0.5; allowed: (0, 0.1] s and shorter than"),
+    (["velocity", "--duration", "1000"], "--duration 1000.0; allowed: (0, 60] s"),
+    (["velocity", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
+    (["show", "--duration", "-1"], "argument --duration: -1; allowed: > 0"),
+    (["show", "--duration", "nan"], "argument --duration: nan; allowed: a finite number"),
+    (["show", "--port", "80"], "argument --port: 80; allowed: 1024-65535"),
+    (["show", "--port", "70000"], "argument --port: 70000; allowed: 1024-65535"),
+    (["show", "--port", "abc"], "'abc' is not an integer; allowed: 1024-65535"),
+    (["show", "--mode", "floppy"], "argument --mode: invalid choice: 'floppy'"),
+    (["show", "--record", "/"], "--record /: is a folder"),
+    (
+        ["show", "--record", "/dev/null/x.html"],
+        "--record /dev/null/x.html: its folder /dev/null: exists and is not",
+    ),
+    (["heart", "--points", "50"], "--points 50; allowed: 42, 82, 162, 322"),
+    (["heart", "--points", "abc"], "--points 'abc'; allowed: 42, 82, 162, 322"),
+    (["heart", "--points", "42,42"], "--points 42,42: each point count once"),
+    (["heart", "--runs", "0"], "argument --runs: 0; allowed: 1-1000"),
+    (["heart", "--runs", "-3"], "argument --runs: -3; allowed: 1-1000"),
+    (["heart", "--runs", "2.5"], "argument --runs: '2.5' is not an integer"),
+    (["heart", "--seed", "-1"], "argument --seed: -1; allowed: 0-"),
+    (["heart", "--jobs", "0"], "argument --jobs: 0; allowed: 1-64"),
+    (["heart", "--jobs", "1000"], "argument --jobs: 1000; allowed: 1-64"),
+    (["heart", "--scenario", "/no/such.yaml"], "--scenario /no/such.yaml: no such file"),
+    (["heart", "--scenario-text", "{gain: -1}"], "gain = -1.0; allowed: a finite number > 0"),
+    (["heart", "--scenario-text", "{gain: 0}"], "gain = 0.0; allowed: a finite number > 0"),
+    (["heart", "--scenario-text", "{gain: .nan}"], "gain = nan; allowed: a finite number"),
+    (
+        ["heart", "--scenario-text", "{heart_duration: .inf}"],
+        "heart_duration = inf; allowed: a finite number",
+    ),
+    (
+        ["heart", "--scenario-text", "{heart_duration: 0.001}"],
+        "heart_duration = 0.001 s; allowed: longer than",
+    ),
+    (
+        ["heart", "--scenario-text", "{approach_time: -1}"],
+        "approach_time = -1.0; allowed: a finite number >= 0",
+    ),
+    (["heart", "--scenario-text", "{camera: {fps: 0}}"], "camera.fps = 0.0; allowed: a finite number > 0"),
+    (["heart", "--scenario-text", "{camera: {noise_std: -1}}"], "camera.noise_std = -1.0; allowed"),
+    (["heart", "--scenario-text", "{camera: {width: 0}}"], "camera.width = 0; allowed: 16-4096 px"),
+    (
+        ["heart", "--scenario-text", "{camera: {near: 1, far: 0.5}}"],
+        "near = 1.0, far = 0.5; allowed: near < far",
+    ),
+    (
+        ["heart", "--scenario-text", "{plant: {time_step: 0}}"],
+        "plant.time_step = 0.0; allowed: a finite number > 0",
+    ),
+    (
+        ["heart", "--scenario-text", "{plant: {time_step: 20}}"],
+        "plant.time_step = 20.0 s; allowed: (0, 0.01]",
+    ),
+    (
+        ["heart", "--scenario-text", "{plant: {mode: kinematic}}"],
+        "plant.mode = 'kinematic'; allowed: 'tendon'",
+    ),
+    (["heart", "--scenario-text", "{plant: {spring_rate: -5}}"], "plant.spring_rate = -5.0; allowed"),
+    (["heart", "--scenario-text", "{control_rate: 5000}"], "control_rate = 5000.0 Hz; allowed: 1 Hz up to"),
+    (["heart", "--scenario-text", "{servo_rate: 0}"], "servo_rate = 0.0; allowed: a finite number > 0"),
+    (
+        ["heart", "--scenario-text", "{controller: pid}"],
+        "controller = 'pid'; allowed: 'planar_map', 'laser_ray'",
+    ),
+    (["heart", "--scenario-text", "{reference: spline}"], "reference = 'spline'; allowed: 'path', 'points'"),
+    (
+        ["heart", "--scenario-text", "{calibration_offsets: [0.0]}"],
+        "calibration_offsets = [0.0]; allowed: at least 2",
+    ),
+    (["heart", "--scenario-text", "{first_points: -2}"], "first_points = -2; allowed: a finite number >= 0"),
+    (["heart", "--scenario-text", "{no_such_field: 1}"], "--scenario-text:"),
+    (["heart", "--scenario-text", "{gain: fast}"], "--scenario-text:"),
+    (["heart", "--scenario-text", "[1, 2"], "--scenario-text:"),
+    (["heart", "--scenario-text", "{robot: {modules: []}}"], "RobotParams.modules: need at least one module"),
+    (["heart", "--scenario-text", "{robot: {sliders: {travel: 0}}}"], "sliders.travel = 0.0; allowed"),
+    (
+        ["heart", "--scenario-text", "{robot: {sliders: {home_offsets: [0]}}}"],
+        "sliders.home_offsets has 1 entries",
+    ),
+    (
+        ["heart", "--scenario-text", "{robot: {tools: {laser: {xyz: [0, 0]}}}}"],
+        "tools.laser.xyz has 2 entries",
+    ),
+    (
+        ["heart", "--scenario-text", "{robot: {connector_lengths: [.nan, 0.09]}}"],
+        "connector_lengths[0] = nan",
+    ),
+    (
+        ["heart", "--scenario-text", "{station: {backend: moon}}"],
+        "station.backend = 'moon'; allowed: 'simulated'",
+    ),
+    (["heart", "--scenario-text", "{station: {backend: robot}}"], "--port: missing"),
+    (["heart", "--hardware"], "--hardware needs --port PATH (or 'emulator') and --camera SOURCE"),
+    (
+        ["heart", "--hardware", "--port", "/dev/no-such-tty", "--camera", "0"],
+        "--port /dev/no-such-tty: no such",
+    ),
+    (
+        ["heart", "--hardware", "--port", "/etc/hostname", "--camera", "0"],
+        "--port /etc/hostname: not a serial",
+    ),
+    (
+        ["heart", "--hardware", "--port", "emulator", "--camera", "/no/such.avi"],
+        "--camera /no/such.avi: no such",
+    ),
+    (
+        ["heart", "--hardware", "--port", "emulator", "--camera", "99"],
+        "--camera 99: allowed device indices 0-63",
+    ),
+    (["heart", "--port", "emulator"], "--port and --camera go with --hardware"),
+    (["heart", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
+    (["heart", "--json", "/"], "--json /: is a folder"),
+    (["heart", "--robot", "/no/such/robot.yaml"], "--robot /no/such/robot.yaml: no such file"),
+    (["emulate-teensy", "--drop", "2"], "argument --drop: 2; allowed: a probability in [0, 1]"),
+    (["emulate-teensy", "--corrupt", "-0.1"], "argument --corrupt: -0.1; allowed: a probability in [0, 1]"),
+    (["emulate-teensy", "--delay", "-1"], "argument --delay: -1; allowed: >= 0"),
+    (["emulate-teensy", "--duration", "0"], "argument --duration: 0; allowed: > 0"),
+    (["emulate-teensy", "--unplug-at", "nan"], "argument --unplug-at: nan; allowed: a finite number"),
+    (["emulate-teensy", "--parent-pid", "0"], "argument --parent-pid: 0; allowed: 1-"),
+    (
+        ["emulate-teensy", "--link", "/etc/hostname"],
+        "--link /etc/hostname: exists and is not an emulator's link",
+    ),
+    (["demo", "--jobs", "0"], "argument --jobs: 0; allowed: 1-64"),
+    (["demo", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
+    (["warp"], "argument command: invalid choice: 'warp'"),
+    ([], "the following arguments are required: command"),
+    (["fk", "--q", Q, "--frobnicate"], "unrecognized arguments: --frobnicate"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BAD, ids=[" ".join(a)[:60] for a, _ in BAD])
+def test_bad_input_gets_one_clear_line_and_exit_2(run_cli, argv, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a refused run must write nothing: not even the default out/
+    status, out, err = run_cli(*argv)
+    assert status == 2, err
+    assert out == "" if "--json" not in argv else json.loads(out)["exit_status"] == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert message in lines[0], lines[0]
+    assert lines[0].startswith("ckm")
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_robot_yaml_fields_are_named(run_cli, tmp_path):
+    for text, message in [
+        ("modules: [{length: -0.17}, {}, {}]", "modules[0].length = -0.17"),
+        ("limits: {max_bending_deg: 500}", "limits.max_bending_deg = 500.0; allowed: (0, 180]"),
+        ("no_such: 1", "--robot"),
+        ("modules: [{}, {plate_mass: .nan}, {}]", "modules[1].plate_mass = nan"),
+        ("[1, 2", "--robot"),
+    ]:
+        path = robot_yaml(tmp_path, text)
+        status, _, err = run_cli("fk", "--q", Q, "--robot", path)
+        assert status == 2 and text and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_json_errors_are_machine_readable(run_cli):
+    status, out, err = run_cli("heart", "--points", "50", "--json")
+    assert status == 2
+    payload = json.loads(out)
+    assert payload["exit_status"] == 2 and payload["command"] == "heart"
+    assert payload["error"] in err
+    status, out, _ = run_cli("velocity", "--dt", "0", "--json")
+    assert status == 2 and "--dt" in json.loads(out)["error"]
+
+
+def test_number_lists_may_start_with_a_minus_sign(run_cli):
+    status, out, err = run_cli("fk", "--q", "-1,0,0.17,0,0,0.17,0,0,0.17", "--json")
+    assert status == 0, err
+    assert json.loads(out)["position"][2] == pytest.approx(0.67, abs=1e-3)
+    status, out, err = run_cli("ik", "--target", "-0.1,0.2,0.55", "--json")
+    assert status == 0, err
+    assert json.loads(out)["reached"] == pytest.approx([-0.1, 0.2, 0.55], abs=1e-5)
+
+
+def test_a_refused_run_keeps_the_previous_results(run_cli, tmp_path):
+    status, _, err = run_cli("velocity", "--out", tmp_path, "--duration", "0.2", "--dt", "0.004")
+    assert status == 0, err
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert before["velocity_kinematics.json"]
+    for argv in (["--dt", "0"], ["--dt", "0.5", "--duration", "0.4"], ["--duration", "nan"]):
+        status, _, _ = run_cli("velocity", "--out", tmp_path, *argv)
+        assert status == 2
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    (tmp_path / "heart.json").write_text('{"kept": true}')
+    status, _, _ = run_cli("heart", "--out", tmp_path, "--scenario-text", "{gain: -1}")
+    assert status == 2 and json.loads((tmp_path / "heart.json").read_text()) == {"kept": True}
+
+
+def test_velocity_runs_past_the_straight_pose(run_cli, tmp_path):
+    """The paper-form integration takes a module through kappa = 0 (phi flips) instead of failing."""
+    status, out, err = run_cli("velocity", "--out", tmp_path, "--duration", "6", "--dt", "0.004", "--json")
+    assert status == 0, err
+    runs = json.loads(out)["runs"]
+    assert len(runs) == 6 and all(r["times_s"][-1] == pytest.approx(6.0) for r in runs)
+
+
+def test_emulator_link_path_that_is_its_own_link_is_reused(run_cli, tmp_path):
+    """A stale link of an earlier emulator (pointing at a pty) is taken over; anything else is refused."""
+    import os
+
+    link = tmp_path / "teensy"
+    os.symlink("/dev/pts/999", link)
+    status, out, err = run_cli("emulate-teensy", "--link", link, "--duration", "0.3")
+    assert status == 0, err
+    assert out.strip() == str(link)
+    other = tmp_path / "not-a-pty"
+    os.symlink("/etc/hostname", other)
+    status, _, err = run_cli("emulate-teensy", "--link", other, "--duration", "0.3")
+    assert status == 2 and "is not an emulator's link" in err
+    assert os.readlink(other) == "/etc/hostname"
+
+
+def test_short_heart_run_to_a_fresh_folder_still_works(run_cli, tmp_path):
+    """The checks refuse only what is bad: a nested --out and --json FILE folder are created."""
+    out = tmp_path / "a" / "b"
+    status, _, err = run_cli(
+        "heart", "--points", "42", "--runs", "1", "--jobs", "1", "--out", out,
+        "--json", tmp_path / "c" / "h.json", "--scenario-text", SHORT,
+    )  # fmt: skip
+    assert status == 0, err
+    assert json.loads((tmp_path / "c" / "h.json").read_text())["status"] == "complete"
