@@ -417,7 +417,39 @@ def test_heart_dry_run_against_the_emulator(tmp_path):
     assert (tmp_path / "heart_42_run1.csv").stat().st_size > 0
 
 
-def test_ctrl_c_stops_the_robot_and_keeps_the_logs(tmp_path):
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (from /proc)."""
+    import os
+
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    found, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.add(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
+    """Ctrl-C, a `systemctl stop` or `timeout` (SIGTERM) and a dropped ssh session (SIGHUP) end a dry run
+    alike: the sliders disabled after the last set-point, the link closed, the JSON kept, no process left."""
     import contextlib
     import os
     import signal
@@ -434,15 +466,58 @@ def test_ctrl_c_stops_the_robot_and_keeps_the_logs(tmp_path):
     csv_path = tmp_path / "heart_42_run1.csv"
     while not (csv_path.exists() and csv_path.stat().st_size > 500) and time.monotonic() < deadline:
         time.sleep(0.2)  # wait until the heart run is under way
+    helpers = _descendants(proc.pid)  # the emulator
     try:
-        proc.send_signal(signal.SIGINT)  # to ckm alone, as a terminal's Ctrl-C reaches the foreground job
-        proc.communicate(timeout=30)
+        proc.send_signal(
+            getattr(signal, signum)
+        )  # to ckm alone, as a terminal's Ctrl-C reaches the foreground job
+        _, err = proc.communicate(timeout=30)
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)  # nothing of a failed run stays behind
-    assert proc.returncode != 0
+    assert proc.returncode == 128 + getattr(signal, signum)
+    assert f"stopped by {signum}" in err and "Traceback" not in err
+    assert helpers and not any(_alive(p) for p in helpers)
     log = (tmp_path / "teensy.log").read_text()
     assert log.rstrip().splitlines()[-1].split()[1] == "close"
     assert "COMMAND" in log and "DISABLE" in log.split("SETPOINT")[-1]  # disabled after the last set-point
     assert csv_path.stat().st_size > 500
-    assert json.loads((tmp_path / "heart.json").read_text())["experiment"] == "heart_tracking"
+    payload = json.loads((tmp_path / "heart.json").read_text())
+    assert payload["experiment"] == "heart_tracking" and payload["status"].startswith("interrupted")
+    assert "calibration" in payload
+
+
+def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
+    import contextlib
+    import os
+    import signal
+
+    scenario = (
+        "{heart_duration: 12.0, approach_time: 0.5, calibration_offsets: [-0.01, 0.01],"
+        " calibration_settle: 0.3}"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "diagrams.cli", "heart", "--points", "42", "--runs", "4", "--jobs", "2",
+         "--out", str(tmp_path), "--scenario-text", scenario],
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 90
+    csvs = [tmp_path / f"heart_42_run{k}.csv" for k in (1, 2)]
+    while not all(p.exists() and p.stat().st_size > 300 for p in csvs) and time.monotonic() < deadline:
+        time.sleep(0.2)  # both workers are running
+    workers = _descendants(proc.pid)
+    try:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "stopped by SIGTERM" in err and "Traceback" not in err
+    assert len(workers) >= 2 and not any(_alive(p) for p in workers)
+    payload = json.loads((tmp_path / "heart.json").read_text())
+    assert payload["status"].startswith("interrupted") and payload["planned_runs"] == 4
+    assert payload["finished_runs"] < 4
