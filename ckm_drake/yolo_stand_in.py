@@ -1,7 +1,8 @@
 """Stand-in YOLO networks (one 1x1 convolution) in both file formats, for tests and benchmarks.
 
-They have the layouts of real exports, so loading, letterboxing, decoding and NMS run for real; their
-detections mean nothing. No trained model ships with the project and none can be downloaded here.
+They have the layouts of real exports, so loading, letterboxing, decoding and NMS run for real. The
+random ones' detections mean nothing; :func:`write_known_boxes_onnx` forces the boxes it is given, so that
+a test knows what letterbox -> inference -> decode -> NMS -> tracking point must give.
 """
 
 import struct
@@ -52,3 +53,36 @@ def write_stand_in_darknet(cfg_path: str | Path, size: int, num_classes: int = 2
         f.write(rng.normal(scale=0.1, size=filters).astype(np.float32).tobytes())  # biases
         f.write(rng.normal(scale=0.1, size=filters * 3).astype(np.float32).tobytes())  # weights
     return cfg_path
+
+
+def write_known_boxes_onnx(path: str | Path, size: int, predictions) -> Path:
+    """A (1, 3, size, size) -> (1, 4 + C, N) ONNX model (YOLOv8's layout) whose output is ``predictions``
+    (N rows of cx, cy, w, h [input px] and C class scores) whatever the image; the image still flows
+    through the graph (times zero), so the runtime's input handling is exercised."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    pred = np.asarray(predictions, np.float32).T[None]  # (1, 4 + C, N)
+    rows, n = pred.shape[1:]
+    inits = [
+        numpy_helper.from_array(pred, "pred"),
+        numpy_helper.from_array(np.zeros(1, np.float32), "zero"),
+        numpy_helper.from_array(np.array([1, rows, n], np.int64), "shape"),
+    ]
+    nodes = [
+        helper.make_node("ReduceMean", ["images"], ["m"], keepdims=1),
+        helper.make_node("Mul", ["m", "zero"], ["z"]),
+        helper.make_node("Add", ["z", "pred"], ["s"]),
+        helper.make_node("Reshape", ["s", "shape"], ["output0"]),
+    ]
+    graph = helper.make_graph(
+        nodes,
+        "known_boxes",
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, size, size])],
+        [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, rows, n])],
+        inits,
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    onnx.save(model, str(path))
+    return Path(path)

@@ -2,7 +2,8 @@
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
@@ -49,18 +50,114 @@ def test_ibvs_servo_matches_the_law_and_drops_stale_features():
     assert servo.GetOutputPort("tracking").Eval(ctx)[0] == 0.0
 
 
-def test_camera_twist_to_base_uses_the_hand_eye_transform():
-    X_TC = RigidTransform([0.0, 0.02, 0.05])
-    sys = CameraTwistToBase(X_TC)
-    ctx = sys.CreateDefaultContext()
-    X_WT = RigidTransform(forward_kinematics(ROBOT, PAPER_START_Q))
-    sys.GetInputPort("X_WT").FixValue(ctx, X_WT)
-    V_C = np.array([0.01, 0.0, 0.02, 0.0, 0.1, 0.0])
-    sys.GetInputPort("V_C").FixValue(ctx, V_C)
-    R = (X_WT @ X_TC).rotation().matrix()
-    np.testing.assert_allclose(
-        sys.GetOutputPort("V_WC").Eval(ctx), np.concatenate([R @ V_C[:3], R @ V_C[3:]])
+ROTATED_MOUNT = RigidTransform(RollPitchYaw(np.radians([25.0, -40.0, 70.0])), [0.03, -0.01, 0.02])
+"""A camera mounted turned and off the tip's axis: exercises the hand-eye rotation and the composition."""
+
+
+def test_camera_twist_to_base_matches_finite_differences_of_the_camera_pose():
+    """V_WC of the camera twist V_C that moving q along q_dot gives: against d/dt of X_WT(q) X_TC."""
+    q = arc_to_bending_config(ROBOT, PAPER_START_Q)
+    q_dot = np.array([0.8, -0.5, 1.2, 0.3, -0.9, 0.4])
+
+    def X_WC(t):
+        return RigidTransform(forward_kinematics(ROBOT, q + t * q_dot, Coordinates.BENDING)) @ ROTATED_MOUNT
+
+    h = 1e-6
+    X0, Xp, Xm = X_WC(0.0), X_WC(h), X_WC(-h)
+    v_W = (Xp.translation() - Xm.translation()) / (2 * h)
+    dR = (Xp.rotation().matrix() - Xm.rotation().matrix()) / (2 * h)
+    W = dR @ X0.rotation().matrix().T
+    w_W = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    R_WC = X0.rotation().matrix()
+    V_C = np.concatenate([R_WC.T @ v_W, R_WC.T @ w_W])  # what the camera itself measures
+    system = CameraTwistToBase(ROTATED_MOUNT)
+    ctx = system.CreateDefaultContext()
+    system.GetInputPort("X_WT").FixValue(
+        ctx, RigidTransform(forward_kinematics(ROBOT, q, Coordinates.BENDING))
     )
+    system.GetInputPort("V_C").FixValue(ctx, V_C)
+    np.testing.assert_allclose(system.GetOutputPort("V_WC").Eval(ctx), np.concatenate([v_W, w_W]), atol=1e-7)
+    origin = CameraTwistToBase(ROTATED_MOUNT, reference="base_origin")  # eq. 34: v at W's origin
+    octx = origin.CreateDefaultContext()
+    origin.GetInputPort("X_WT").FixValue(octx, system.GetInputPort("X_WT").Eval(ctx))
+    origin.GetInputPort("V_C").FixValue(octx, V_C)
+    expected_v = v_W - np.cross(w_W, X0.translation())
+    np.testing.assert_allclose(origin.GetOutputPort("V_WC").Eval(octx)[:3], expected_v, atol=1e-7)
+
+
+class _PointCamera(LeafSystem):
+    """Plays the tip camera and a perfect detector: projects world points through the plant's true camera
+    pose (truth.X_WT X_TC); also reports their depths."""
+
+    def __init__(self, points_W, X_TC):
+        super().__init__()
+        self._p = np.asarray(points_W, float)
+        self._X_TC = X_TC
+        self._tip = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
+        self.DeclareAbstractOutputPort(
+            "features", lambda: AbstractValue.Make(FeatureMeasurement()), self._calc_features
+        )
+        self.DeclareVectorOutputPort("depths", len(self._p), self._calc_depths)
+
+    def _points_C(self, context):
+        X_CW = (self._tip.Eval(context) @ self._X_TC).inverse()
+        return (X_CW.GetAsMatrix4() @ np.c_[self._p, np.ones(len(self._p))].T)[:3].T
+
+    def _calc_features(self, context, output):
+        output.set_value(FeatureMeasurement(CAM.project(self._points_C(context)), context.get_time(), True))
+
+    def _calc_depths(self, context, output):
+        output.SetFromVector(self._points_C(context)[:, 2])
+
+
+def test_eye_in_hand_chain_converges_on_the_kinematic_station():
+    """IBVS -> camera twist to the base -> velocity kinematics -> the jointed robot, with a turned camera
+    mount: the image features reach the desired ones, although the controller knows the tip only from its
+    own constant-curvature estimate of the commanded bending (the jointed model differs by millimetres)."""
+    from ckm_drake.plant import PlantParams
+    from diagrams.stations.sim import make_sim_station
+    from systems.arc_forward_kinematics import ArcForwardKinematics
+
+    X_TC = RigidTransform(RollPitchYaw(np.radians([0.0, 0.0, 60.0])), [0.03, 0.0, 0.02])
+    u_goal = np.array([1.5, -1.0, -0.8, 1.2, 0.6, 0.4])
+    X_WC_goal = RigidTransform(forward_kinematics(ROBOT, u_goal, Coordinates.BENDING)) @ X_TC
+    corners = np.array([[-0.04, -0.03, 0.3], [0.04, -0.03, 0.3], [0.04, 0.03, 0.32], [-0.04, 0.03, 0.31]])
+    points_W = (X_WC_goal.GetAsMatrix4() @ np.c_[corners, np.ones(4)].T)[:3].T
+    desired = CAM.project(corners).reshape(-1)
+
+    builder = DiagramBuilder()
+    station_diagram, _ = make_sim_station(ROBOT, PlantParams(mode="kinematic"))
+    station = builder.AddSystem(station_diagram)
+    camera = builder.AddSystem(_PointCamera(points_W, X_TC))
+    servo = builder.AddSystem(IbvsServo(IbvsLaw(CAM, gain=Gain(1.0, 1.0)), num_points=4, period=0.05))
+    to_base = builder.AddSystem(CameraTwistToBase(X_TC))
+    vk = builder.AddSystem(
+        VelocityKinematics(ROBOT, np.zeros(6), task=Task.GEOMETRIC, period=0.01, X_TE=X_TC.GetAsMatrix4())
+    )
+    estimate = builder.AddSystem(ArcForwardKinematics(ROBOT))
+    builder.Connect(station.GetOutputPort("truth.X_WT"), camera.GetInputPort("X_WT"))
+    builder.Connect(camera.GetOutputPort("features"), servo.GetInputPort("features"))
+    builder.Connect(camera.GetOutputPort("depths"), servo.GetInputPort("depths"))
+    builder.Connect(servo.GetOutputPort("V_C"), to_base.GetInputPort("V_C"))
+    builder.Connect(estimate.GetOutputPort("X_WT"), to_base.GetInputPort("X_WT"))
+    builder.Connect(to_base.GetOutputPort("V_WC"), vk.GetInputPort("task_velocity"))
+    builder.Connect(vk.GetOutputPort("arc_parameters"), estimate.GetInputPort("arc_parameters"))
+    builder.Connect(vk.GetOutputPort("configuration"), station.GetInputPort("robot.bending_command"))
+    diagram = builder.Build()
+    desired_port = servo.GetInputPort("desired_features")
+    simulator = Simulator(diagram)
+    ctx = simulator.get_mutable_context()
+    desired_port.FixValue(servo.GetMyContextFromRoot(ctx), desired)
+
+    def pixel_error():
+        m = camera.GetOutputPort("features").Eval(camera.GetMyContextFromRoot(ctx))
+        return np.abs(m.pixels.reshape(-1) - desired).max()
+
+    start = pixel_error()
+    assert start > 30  # far from the goal at the straight pose
+    simulator.AdvanceTo(8.0)
+    assert pixel_error() < 0.5
+    assert servo.GetOutputPort("tracking").Eval(servo.GetMyContextFromRoot(ctx))[0] == 1.0
 
 
 def test_eye_to_hand_servo_moves_the_dot_towards_the_target():

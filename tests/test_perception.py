@@ -14,7 +14,7 @@ from pydrake.systems.framework import DiagramBuilder
 from ckm_drake.images import image_to_rgb, rgb_to_image
 from ckm_drake.laser_dot import detect_laser_dot
 from ckm_drake.yolo import ModelError, YoloModel, decode, letterbox, non_max_suppression
-from ckm_drake.yolo_stand_in import write_stand_in_darknet, write_stand_in_onnx
+from ckm_drake.yolo_stand_in import write_known_boxes_onnx, write_stand_in_darknet, write_stand_in_onnx
 from hardware_interface.cameras import CameraError, OpenCvCamera
 from systems.camera_source import CameraSource
 from systems.laser_dot_detector import LaserDotDetector
@@ -156,6 +156,62 @@ def test_model_errors_at_construction(tmp_path, tiny_onnx, tiny_darknet):
     model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64)
     with pytest.raises(ModelError, match="class 'cat' is not one of"):
         YoloDetector(model, "cat")
+
+
+# Four predictions in the 320 x 320 input: the best socket, a weaker copy of it (NMS drops it), a plug that
+# overlaps the socket (kept: NMS is per class) and a box under the score threshold.
+KNOWN = [
+    [160.0, 120.0, 40.0, 20.0, 0.90, 0.05],
+    [163.0, 121.0, 40.0, 20.0, 0.60, 0.05],
+    [170.0, 125.0, 30.0, 30.0, 0.10, 0.80],
+    [60.0, 60.0, 10.0, 10.0, 0.20, 0.10],
+]
+
+
+@pytest.fixture
+def known_onnx(tmp_path):
+    return write_known_boxes_onnx(tmp_path / "known.onnx", 320, KNOWN)
+
+
+def test_detector_pipeline_finds_the_known_boxes(known_onnx):
+    """letterbox (640 x 480 -> 320 x 320: scale 1/2, 40 px of padding above) -> inference -> decode ->
+    class-aware NMS -> boxes back in the image, best first."""
+    model = YoloModel(
+        known_onnx, ["socket", "plug"], input_size=320, score_threshold=0.25, iou_threshold=0.45
+    )
+    dets = model.detect(np.zeros((480, 640, 3), np.uint8))
+    assert [(d.class_name, round(d.score, 2)) for d in dets] == [("socket", 0.9), ("plug", 0.8)]
+    np.testing.assert_allclose(
+        dets[0].box, [280, 140, 360, 180], atol=1e-3
+    )  # (160 +/- 20, (120 +/- 10) - 40) * 2
+    np.testing.assert_allclose(dets[0].center, [320, 160], atol=1e-3)
+    np.testing.assert_allclose(dets[1].box, [310, 140, 370, 200], atol=1e-3)
+    lone = write_known_boxes_onnx(known_onnx.with_name("one.onnx"), 320, KNOWN[1:2])
+    only = YoloModel(lone, ["socket", "plug"], input_size=320).detect(np.zeros((480, 640, 3), np.uint8))
+    assert len(only) == 1 and only[0].score == pytest.approx(0.6)  # alone, the weaker box survives NMS
+
+
+@pytest.mark.parametrize("mode", ["sync", "thread"])
+def test_yolo_detector_system_reports_the_tracking_point(known_onnx, mode):
+    model = YoloModel(known_onnx, ["socket", "plug"], input_size=320, score_threshold=0.5)
+    det = YoloDetector(model, "plug", period=0.05, mode=mode)
+    ctx = det.CreateDefaultContext()
+    det.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(np.full((480, 640, 3), 128, np.uint8)))
+    det.GetInputPort("image_time").FixValue(ctx, [0.5])
+    sim = Simulator(det, ctx)
+    for _ in range(200):  # simulated steps; the worker thread answers within a few
+        if det.GetOutputPort("detections").Eval(ctx).image_time == 0.5:
+            break
+        sim.AdvanceTo(ctx.get_time() + 0.05)
+        if mode == "thread":
+            time.sleep(0.01)
+    result = det.GetOutputPort("detections").Eval(ctx)
+    assert result.image_time == 0.5
+    assert [d.class_name for d in result.detections] == ["socket", "plug"]
+    features = det.GetOutputPort("features").Eval(ctx)
+    assert features.valid and features.time == 0.5
+    np.testing.assert_allclose(features.pixels, [[340, 170]], atol=1e-3)  # the plug's box centre
+    assert features.confidence == pytest.approx(0.8)
 
 
 @pytest.mark.parametrize("mode", ["sync", "thread"])
