@@ -55,21 +55,28 @@ def crc16(data: bytes) -> int:
 
 
 def cobs_encode(data: bytes) -> bytes:
+    """Consistent Overhead Byte Stuffing (no delimiter). A run of 254 non-zero bytes that ends the data
+    ends the frame too: no empty block follows it (the canonical form)."""
     out = bytearray()
     block = bytearray()
+    full_block_last = False
     for byte in data:
         if byte == 0:
             out.append(len(block) + 1)
             out += block
             block.clear()
+            full_block_last = False
         else:
             block.append(byte)
+            full_block_last = False
             if len(block) == 254:
                 out.append(255)
                 out += block
                 block.clear()
-    out.append(len(block) + 1)
-    out += block
+                full_block_last = True
+    if not full_block_last:
+        out.append(len(block) + 1)
+        out += block
     return bytes(out)
 
 

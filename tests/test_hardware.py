@@ -35,6 +35,89 @@ def test_crc_check_value():
     assert crc16(b"123456789") == 0x29B1
 
 
+def _run(start, stop):
+    return bytes(range(start, stop))
+
+
+COBS_VECTORS = [  # the standard examples (Cheshire and Baker; the usual table), delimiter left out
+    (b"\x00", b"\x01\x01"),
+    (b"\x00\x00", b"\x01\x01\x01"),
+    (b"\x00\x11\x00", b"\x01\x02\x11\x01"),
+    (b"\x11\x22\x00\x33", b"\x03\x11\x22\x02\x33"),
+    (b"\x11\x22\x33\x44", b"\x05\x11\x22\x33\x44"),
+    (b"\x11\x00\x00\x00", b"\x02\x11\x01\x01\x01"),
+    (_run(1, 255), b"\xff" + _run(1, 255)),  # 254 non-zero bytes: one full block
+    (_run(0, 255), b"\x01\xff" + _run(1, 255)),
+    (_run(1, 256), b"\xff" + _run(1, 255) + b"\x02\xff"),  # 255 non-zero bytes: a block and one more
+    (_run(2, 256) + b"\x00", b"\xff" + _run(2, 256) + b"\x01\x01"),
+    (_run(3, 256) + b"\x00\x01", b"\xfe" + _run(3, 256) + b"\x02\x01"),
+]
+
+
+@pytest.mark.parametrize(
+    "data, encoded", COBS_VECTORS, ids=[f"{len(d)}B-{d[:2].hex()}" for d, _ in COBS_VECTORS]
+)
+def test_cobs_standard_vectors(data, encoded):
+    assert cobs_encode(data) == encoded
+    assert cobs_decode(encoded) == data
+
+
+def test_cobs_long_zero_free_runs():
+    for n in (253, 254, 255, 508, 509, 600):
+        data = bytes((k % 255) + 1 for k in range(n))
+        encoded = cobs_encode(data)
+        assert 0 not in encoded and len(encoded) == n + 1 + (n - 1) // 254  # one code byte per 254
+        assert cobs_decode(encoded) == data
+
+
+def test_sequence_byte_order_and_wrap_around():
+    """0x1234 shows the byte order that 0xFFFF cannot: little-endian, low byte first, after version and
+    type; and 0x0000 counts as newer than 0xFFFF (16-bit wrap)."""
+    from hardware_interface.teensy_emulator import _newer
+
+    frame = encode(MsgType.COMMAND, 0x1234, bytes([Command.HOME]))
+    body = cobs_decode(frame[:-1])
+    assert body[2:4] == b"\x34\x12"
+    assert decode(frame[:-1]).sequence == 0x1234
+    assert _newer(0x0000, 0xFFFF) and not _newer(0xFFFF, 0x0000) and _newer(0x1234, 0x1233)
+
+
+def test_device_motion_profile_obeys_its_speed_and_acceleration_limits():
+    """The emulated sliders in simulated time: a 20 mm move never exceeds 80 mm/s or 2 m/s^2, arrives
+    exactly, and takes the trapezoid's time (a profile with the limits removed fails both ways)."""
+    config = EmulatorConfig()
+    device = TeensyDevice(config)
+    now, dt = 0.0, 1e-3
+    for seq, cmd in enumerate((Command.CLEAR_FAULT, Command.HOME, Command.ENABLE), 1):
+        device.receive(encode(MsgType.COMMAND, seq, bytes([cmd])), now)
+    target = np.linspace(-0.02, 0.02, 9)
+    device.receive(encode(MsgType.SETPOINT, 10, Setpoint(tuple(target * 0.99), False).pack()), now)
+    positions = []
+    for _ in range(1000):
+        now += dt
+        device.step(now, dt)
+        device.receive(
+            encode(MsgType.SETPOINT, 11 + len(positions), Setpoint(tuple(target * 0.99), False).pack()), now
+        )
+        positions.append(list(device.positions))
+    p = np.vstack([np.zeros(9), positions])
+    v = np.diff(p, axis=0) / dt
+    a = np.diff(v, axis=0) / dt
+    assert np.abs(v).max() <= config.max_velocity * (1 + 1e-9)
+    goal = np.asarray(target * 0.99, np.float32).astype(float)  # what the set-point frame carries
+    np.testing.assert_array_equal(p[-1], goal)  # arrived exactly
+    for i in range(9):
+        k = np.argmax(p[:, i] == goal[i])  # the step at which slider i arrives
+        if k < 2:
+            continue  # the middle slider does not move
+        assert np.abs(a[: k - 2, i]).max() <= config.max_acceleration * (1 + 1e-6) + 1e-9
+        assert abs(v[k - 2, i]) < 0.015  # the stop on arrival: from under 15 mm/s (a snap of one step)
+    k = np.argmax(np.all(p == goal, axis=1))  # all arrived
+    d = 0.0198  # the longest move [m]
+    t_min = d / config.max_velocity + config.max_velocity / config.max_acceleration  # trapezoid
+    assert t_min - 0.01 <= k * dt <= t_min + 0.05
+
+
 @given(st.binary(max_size=600))
 def test_cobs_round_trip_and_no_zeros(data):
     encoded = cobs_encode(data)
@@ -122,15 +205,14 @@ def test_commands_ack_nak_and_motion(emulator, tmp_path):
             link.command(Command.ENABLE)
         enable(link)
         target = np.linspace(-0.02, 0.02, 9)
-        ramp_start = time.monotonic()
         stream(link, target * 0, 0.1)
         for k in range(1, 41):  # a 0.4 s ramp, well inside the device's rate limit
             link.send_setpoint(target * k / 40)
             time.sleep(0.01)
         stream(link, target, 0.5)
-        status = wait_status(link, lambda s: np.allclose(s.positions, target, atol=1e-6))
-        assert status.enabled and status.faults == 0
-        assert time.monotonic() - ramp_start > 0.02 / 0.08  # no faster than the speed limit
+        f32 = np.asarray(target, np.float32)  # what the set-point frame carries
+        status = wait_status(link, lambda s: np.array_equal(np.asarray(s.positions, np.float32), f32))
+        assert status.enabled and status.faults == 0 and status.applied_sequence > 0
     log = (tmp_path / "link.log").read_text()
     assert "tx SETPOINT" in log and "rx STATUS" in log and "close" in log
 

@@ -110,9 +110,25 @@ def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     payload = json.loads((tmp_path / "figures.json").read_text())
     run = payload["results"]["42"]["runs"][0]
     assert run["points"] == 6 and run["frames"] >= 25 and run["missed_frames"] == 0
-    assert run["rmse"] < 8.0  # converged onto the moving target (paper, all 42 points: 7.74 px)
+    # The model's own figures for this short run: 3.6 px (planar map) and 3.1 px (laser ray); a loop
+    # that lags, oscillates or is miscalibrated lands well above 4.5 px.
+    assert run["rmse"] < 4.5
+    # The rendered dot's true position is where the detector says (0.14 px RMS) and tracks as well.
+    assert run["detection_rmse"] < 0.3 and abs(run["true_rmse"] - run["rmse"]) < 0.3
+    # The robot's own slider-based tip estimate misses the simulated tip by millimetres, not by nothing.
+    assert 0.2 < run["estimate_error"]["tip_rms_mm"] < 10 and payload["status"] == "complete"
     assert payload["calibration"]["residual_rms_m"] < 1e-3
     for name in ("heart_42.png", "heart_42_run1.csv", "heart_42_run1.html"):
         assert (tmp_path / name).stat().st_size > 0
     rows = (tmp_path / "heart_42_run1.csv").read_text().splitlines()
     assert rows[0].startswith("t_s,target_index") and len(rows) > 50
+    header = rows[0].split(",")
+    data = np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
+    col = {c: data[:, k] for k, c in enumerate(header)}
+    on_heart = col["target_index"] >= 0
+    true_dot = np.stack([col["true_x"], col["true_y"]], 1)[on_heart]
+    target = np.stack([col["target_x"], col["target_y"]], 1)[on_heart]
+    assert np.isfinite(true_dot).all() and np.linalg.norm(true_dot - target, axis=1).max() < 15.0
+    est = np.stack([col["est_x"], col["est_y"], col["est_z"]], 1)
+    tip = np.stack([col["tip_x"], col["tip_y"], col["tip_z"]], 1)
+    assert np.abs(tip[:, 2] - 0.67).max() < 0.01 and np.linalg.norm(est - tip, axis=1).max() < 0.02

@@ -77,10 +77,19 @@ def test_step_that_would_leave_limits_slides_along_them(params):
     rr = ResolvedRates(params, Coordinates.BENDING, ResolvedRateConfig(task=Task.POSITION))
     kmax = np.radians(45) / 0.17
     u = np.array([kmax, 0, 0, 0, 0, 0])  # cable travel of module 1 nearly reached (45 deg ~ 15.7 mm)
-    step = rr.step(u, np.array([0.5, 0.0, -0.2]), 0.2)
+    v = np.array([0.5, 0.0, -0.2])
+    step = rr.step(u, v, 0.2)
     assert rr.limits.is_feasible(step.q_next, tol=1e-12)
-    assert step.saturated
-    assert any("module" in name for name in step.active_limits) or step.scale < 1
+    assert step.saturated and step.active_limits  # held on a named limit, not merely scaled
+    c = rr.limits.flat_values(step.q_next)
+    assert c.max() == pytest.approx(0.0, abs=1e-9)  # it ends on the limit it slid along
+    p0 = forward_kinematics(params, u, Coordinates.BENDING)[:3, 3]
+    p1 = forward_kinematics(params, step.q_next, Coordinates.BENDING)[:3, 3]
+    assert np.linalg.norm(p1 - p0) > 1e-3 and (p1 - p0) @ v > 0  # the robot moved, towards the command
+    free = rr.step(u, v, 1e-4)  # a short step stays inside: exactly the resolved rate, not saturated
+    assert not free.saturated and not free.active_limits
+    _, J = rr.jacobian(u)
+    np.testing.assert_allclose(J @ (free.q_next - u) / 1e-4, v, atol=1e-6)
 
 
 def test_ik_round_trip(params):
