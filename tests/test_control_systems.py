@@ -279,3 +279,14 @@ def test_one_slider_range_for_the_mapper_the_sink_and_the_estimator():
     ectx = estimator.CreateDefaultContext()
     estimator.GetInputPort("slider_status").FixValue(ectx, home)
     np.testing.assert_allclose(estimator.GetOutputPort("estimated_bending").Eval(ectx), 0, atol=1e-12)
+
+
+def test_velocity_kinematics_leaves_the_config_it_is_given_alone():
+    from ckm_drake.resolved_rates import ResolvedRateConfig
+
+    config = ResolvedRateConfig(task=Task.PAPER, max_damping=2e-3)
+    vk = VelocityKinematics(ROBOT, np.zeros(6), task=Task.POSITION, config=config)
+    assert config.task is Task.PAPER and config.max_damping == 2e-3  # the caller's object is unchanged
+    assert vk.GetInputPort("task_velocity").size() == 3  # the task asked for: position, 3 rows
+    again = VelocityKinematics(ROBOT, np.zeros(6), task=Task.PAPER, config=config)
+    assert again.GetInputPort("task_velocity").size() == 5

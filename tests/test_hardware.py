@@ -319,7 +319,7 @@ def test_stalled_device_times_out_without_hanging(emulator, tmp_path):
         while link.counters.write_timeouts == 0 and sent < 50_000:  # fill the pty until a write blocks
             link.send_setpoint(np.zeros(9))
             sent += 1
-        assert time.monotonic() - t < 5.0
+        assert time.monotonic() - t < 30.0  # a guard against a hang, not a speed bound
         assert link.counters.write_timeouts > 0
 
 
@@ -528,6 +528,16 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _all_gone(pids, within: float = 10.0) -> bool:
+    """True once none of ``pids`` runs (multiprocessing's resource tracker ends a moment after its parent)."""
+    deadline = time.monotonic() + within
+    while any(_alive(p) for p in pids):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.1)
+    return True
+
+
 @pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
     """Ctrl-C, a `systemctl stop` or `timeout` (SIGTERM) and a dropped ssh session (SIGHUP) end a dry run
@@ -559,7 +569,7 @@ def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
             os.killpg(proc.pid, signal.SIGKILL)  # nothing of a failed run stays behind
     assert proc.returncode == 128 + getattr(signal, signum)
     assert f"stopped by {signum}" in err and "Traceback" not in err
-    assert helpers and not any(_alive(p) for p in helpers)
+    assert helpers and _all_gone(helpers)
     log = (tmp_path / "teensy.log").read_text()
     assert log.rstrip().splitlines()[-1].split()[1] == "close"
     assert "COMMAND" in log and "DISABLE" in log.split("SETPOINT")[-1]  # disabled after the last set-point
@@ -599,7 +609,7 @@ def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "stopped by SIGTERM" in err and "Traceback" not in err
-    assert len(workers) >= 2 and not any(_alive(p) for p in workers)
+    assert len(workers) >= 2 and _all_gone(workers)
     payload = json.loads((tmp_path / "heart.json").read_text())
     assert payload["status"].startswith("interrupted") and payload["planned_runs"] == 4
     assert payload["finished_runs"] < 4
