@@ -214,28 +214,6 @@ def test_yolo_detector_system_reports_the_tracking_point(known_onnx, mode):
     assert features.confidence == pytest.approx(0.8)
 
 
-@pytest.mark.parametrize("mode", ["sync", "thread"])
-def test_yolo_detector_system_modes(tiny_onnx, mode):
-    model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64, score_threshold=0.5)
-    det = YoloDetector(model, "socket", period=0.05, mode=mode)
-    ctx = det.CreateDefaultContext()
-    det.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(np.full((48, 64, 3), 128, np.uint8)))
-    det.GetInputPort("image_time").FixValue(ctx, [0.5])
-    sim = Simulator(det, ctx)
-    deadline = time.monotonic() + 10
-    while det.GetOutputPort("detections").Eval(ctx).image_time != 0.5 and time.monotonic() < deadline:
-        sim.AdvanceTo(ctx.get_time() + 0.05)
-        if mode == "thread":
-            time.sleep(0.01)
-    result = det.GetOutputPort("detections").Eval(ctx)
-    assert result.image_time == 0.5
-    expected = model.detect(np.full((48, 64, 3), 128, np.uint8))
-    assert [d.class_name for d in result.detections] == [d.class_name for d in expected]
-    features = det.GetOutputPort("features").Eval(ctx)
-    sockets = [d for d in expected if d.class_name == "socket"]
-    assert features.valid == bool(sockets)
-
-
 # --- cameras --------------------------------------------------------------------------------------------
 
 

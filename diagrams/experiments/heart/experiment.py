@@ -73,6 +73,11 @@ def _log_inputs(cam: SimCameraConfig) -> list[runner.LogInput]:
     ]
 
 
+def _rates(scenario: HeartScenario) -> dict:
+    """The actuation chain's update period [s] and slider speed limit [m/s]."""
+    return {"period": 1.0 / scenario.control_rate, "max_rate": scenario.slider_max_rate}
+
+
 def _controller(builder: DiagramBuilder, station, scenario: HeartScenario, image_map: ImageToRobotMap):
     """The eye-to-hand servo on the shared actuation chain; returns the velocity kinematics."""
     if scenario.controller == "planar_map":
@@ -94,8 +99,7 @@ def _controller(builder: DiagramBuilder, station, scenario: HeartScenario, image
         builder,
         station,
         scenario.robot,
-        period=1.0 / scenario.control_rate,
-        max_rate=scenario.slider_max_rate,
+        **_rates(scenario),
         q0=np.zeros(6),
         task=config.task,
         X_TE=laser_pose(scenario),
@@ -145,13 +149,7 @@ def build(
         HeartReference(points, scenario.approach_time, scenario.heart_duration, scenario.reference),
     )
     if image_map is None:
-        mapper = runner.add_cable_mapper(
-            builder,
-            station,
-            scenario.robot,
-            period=1.0 / scenario.control_rate,
-            max_rate=scenario.slider_max_rate,
-        )
+        mapper = runner.add_cable_mapper(builder, station, scenario.robot, **_rates(scenario))
         builder.ExportInput(mapper.GetInputPort("arc_parameters"), "arc_command")
         saturated = runner.nan_source(builder, "log.no_servo", 1)
     else:
