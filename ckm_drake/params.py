@@ -173,10 +173,20 @@ def validate_robot_params(params: RobotParams) -> None:
                 f"modules[{i}].cable_offset = {m.cable_offset} m must be less than "
                 f"plate_radius = {m.plate_radius} m"
             )
-        if len(m.cable_angles_deg) != 3:
-            raise ValueError(f"modules[{i}].cable_angles_deg must have 3 entries")
-        if m.num_plates < 2:
-            raise ValueError(f"modules[{i}].num_plates = {m.num_plates}; allowed: >= 2")
+        if not 2 <= m.num_plates <= 20:
+            raise ValueError(f"modules[{i}].num_plates = {m.num_plates}; allowed: 2 to 20")
+        for field in ("cable_angles_deg", "spring_angles_deg"):
+            angles = getattr(m, field)
+            if len(angles) != 3:
+                raise ValueError(f"modules[{i}].{field} must have 3 entries; got {len(angles)}")
+            gaps = [
+                abs((a - b + 180.0) % 360.0 - 180.0) for k, a in enumerate(angles) for b in angles[k + 1 :]
+            ]
+            if min(gaps) < 10.0:
+                raise ValueError(
+                    f"modules[{i}].{field} = {angles}; allowed: 3 directions at least 10 deg apart "
+                    "(the paper's are 120 deg apart)"
+                )
     for i, m in enumerate(params.modules):
         require_finite(f"modules[{i}]", dataclasses.asdict(m))
         require_positive(f"modules[{i}].plate_thickness", m.plate_thickness)

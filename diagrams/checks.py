@@ -19,10 +19,14 @@ def one_line(error: Exception) -> str:
     return text or type(error).__name__
 
 
-def check_fields(obj, prefix: str, *, positive=(), non_negative=(), choices=None, probabilities=()) -> None:
-    """Every number of ``obj`` (a dataclass) finite; the named fields > 0, >= 0, in their choices, in
-    [0, 1]."""
+def check_fields(
+    obj, prefix: str, *, positive=(), non_negative=(), ranges=None, choices=None, probabilities=()
+) -> None:
+    """Every number of ``obj`` (a dataclass) finite; the named fields > 0, >= 0, within their (lo, hi,
+    unit) range, in their choices, in [0, 1]."""
     require_finite(prefix.rstrip(".") or type(obj).__name__, dataclasses.asdict(obj))
+    for name, (lo, hi, unit) in (ranges or {}).items():
+        check_range(f"{prefix}{name}", getattr(obj, name), lo, hi, unit)
     for name in positive:
         value = getattr(obj, name)
         if not value > 0:
@@ -41,38 +45,48 @@ def check_fields(obj, prefix: str, *, positive=(), non_negative=(), choices=None
             raise ValueError(f"{prefix}{name} = {value!r}; allowed: {', '.join(map(repr, allowed))}")
 
 
+def check_range(name: str, value, lo: float, hi: float, unit: str = "") -> None:
+    """``lo <= value <= hi``, else ValueError naming ``name``, the value and the range [``unit``]."""
+    if not lo <= value <= hi:
+        raise ValueError(f"{name} = {value}; allowed: {lo:g} to {hi:g}{' ' + unit if unit else ''}")
+
+
+PLANT_RANGES = {  # what a tabletop cable-driven robot can physically have (and the SAP solver can step)
+    "time_step": (1e-4, 0.01, "s"),
+    "spring_rate": (10.0, 1e6, "N/m"),
+    "joint_damping": (1e-4, 100.0, "N m s/rad"),
+    "cable_stiffness": (100.0, 1e7, "N/m"),
+    "cable_damping": (0.0, 1e5, "N s/m"),
+    "pretension": (0.0, 500.0, "N"),
+    "slider_mass": (1e-3, 10.0, "kg"),
+    "slider_kp": (1.0, 1e8, "N/m"),
+    "slider_kd": (0.0, 1e6, "N s/m"),
+    "cross_mass": (1e-4, 1.0, "kg"),
+    "payload_mass": (0.0, 2.0, "kg"),
+    "payload_offset": (0.0, 0.2, "m"),
+}
+
+
 def check_plant(p: PlantParams) -> None:
-    check_fields(
-        p,
-        "plant.",
-        positive=[
-            "time_step",
-            "spring_rate",
-            "joint_damping",
-            "cable_stiffness",
-            "slider_mass",
-            "slider_kp",
-            "cross_mass",
-        ],
-        non_negative=["cable_damping", "pretension", "slider_kd", "payload_mass", "payload_offset"],
-        choices={"mode": PLANT_MODES},
-    )
-    if p.time_step > 0.01:
-        raise ValueError(f"plant.time_step = {p.time_step} s; allowed: (0, 0.01] (the SAP chain's stability)")
+    check_fields(p, "plant.", ranges=PLANT_RANGES, choices={"mode": PLANT_MODES})
 
 
 def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
-    check_fields(c, prefix, positive=["fx", "fy", "fps", "near", "far"], non_negative=["noise_std"])
-    for name, lo, hi in (("width", 16, 4096), ("height", 16, 4096)):
-        value = getattr(c, name)
-        if not lo <= value <= hi:
-            raise ValueError(f"{prefix}{name} = {value}; allowed: {lo}-{hi} px")
+    ranges = {
+        "width": (16, 1920, "px"),
+        "height": (16, 1200, "px"),
+        "fx": (10.0, 1e4, "px"),
+        "fy": (10.0, 1e4, "px"),
+        "fps": (1.0, 240.0, "Hz"),
+        "noise_std": (0.0, 100.0, "levels"),
+        "near": (1e-3, 1.0, "m"),
+        "far": (0.01, 100.0, "m"),
+    }
+    check_fields(c, prefix, ranges=ranges)
     if not (0 <= c.cx <= c.width and 0 <= c.cy <= c.height):
         raise ValueError(f"{prefix}cx, cy = {c.cx}, {c.cy}; allowed: inside the {c.width} x {c.height} image")
     if not c.near < c.far:
         raise ValueError(f"{prefix}near = {c.near}, far = {c.far}; allowed: near < far")
-    if c.fps > 240:
-        raise ValueError(f"{prefix}fps = {c.fps}; allowed: (0, 240] Hz")
     for name in ("xyz", "rpy_deg"):
         if len(getattr(c, name)) != 3:
             raise ValueError(f"{prefix}{name} = {getattr(c, name)}; allowed: 3 numbers")
@@ -94,6 +108,7 @@ def check_station(s) -> None:
 
 
 def check_serial_port(port: str, option: str) -> None:
+    """An existing tty this user may open (opened and closed at once, without becoming its controller)."""
     if not port:
         raise ValueError(f"{option}: missing; allowed: a serial device such as /dev/ttyACM0, or 'emulator'")
     path = Path(port)
@@ -103,6 +118,15 @@ def check_serial_port(port: str, option: str) -> None:
         raise ValueError(f"{option} {port}: not a serial device; allowed: a tty such as /dev/ttyACM0")
     if not os.access(path, os.R_OK | os.W_OK):
         raise ValueError(f"{option} {port}: not readable and writable by this user")
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError as e:
+        raise ValueError(f"{option} {port}: cannot be opened ({e.strerror})") from e
+    try:
+        if not os.isatty(fd):
+            raise ValueError(f"{option} {port}: not a serial device; allowed: a tty such as /dev/ttyACM0")
+    finally:
+        os.close(fd)
 
 
 def check_camera_source(source: str, option: str) -> None:
@@ -134,8 +158,24 @@ def check_int_range(option: str, value: int, lo: int, hi: int) -> None:
         raise ValueError(f"{option} {value}; allowed: {lo}-{hi}")
 
 
+def existing_file(option: str, path: str | Path) -> Path:
+    """An input file that exists and is a regular file."""
+    p = Path(path)
+    if not str(path):
+        raise ValueError(f"{option} '': allowed: a file path")
+    if p.is_dir():
+        raise ValueError(f"{option} {path}: is a folder; allowed: a YAML file")
+    if not p.exists():
+        raise ValueError(f"{option} {path}: no such file")
+    if not p.is_file():
+        raise ValueError(f"{option} {path}: not a regular file; allowed: a YAML file")
+    return p
+
+
 def writable_dir(option: str, path: str | Path) -> Path:
     """Creates the folder (and its parents) or says why it cannot be written."""
+    if not str(path):
+        raise ValueError(f"{option} '': allowed: a folder path")
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ValueError(f"{option} {path}: exists and is not a folder")
@@ -151,6 +191,8 @@ def writable_dir(option: str, path: str | Path) -> Path:
 def writable_file(option: str, path: str | Path) -> Path:
     """A file path that is not a folder and whose folder exists (created if need be) and can be written;
     the file itself is neither created nor truncated."""
+    if not str(path):
+        raise ValueError(f"{option} '': allowed: a file path")
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{option} {path}: is a folder; allowed: a file path")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.checks import one_line, writable_dir, writable_file
+from diagrams.checks import existing_file, one_line, writable_dir, writable_file
 from diagrams.signals import Stopped, install_stop_handlers
 
 NUMBER_LIST_OPTIONS = ("--q", "--target", "--axis")
@@ -97,10 +97,9 @@ def _integer(lo: int, hi: int) -> Callable[[str], int]:
 def _params(args):
     from ckm_drake.params import RobotParams, load_robot_params
 
-    if not args.robot:
+    if args.robot is None:
         return RobotParams()
-    if not Path(args.robot).is_file():
-        raise CliError(f"--robot {args.robot}: no such file")
+    existing_file("--robot", args.robot)
     try:
         return load_robot_params(args.robot)
     except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields, wrong types and bad values alike
@@ -184,8 +183,12 @@ def cmd_show(args) -> None:
     from diagrams.show import run_show
 
     params = _params(args)
-    if args.record:
+    if args.record is not None:
         writable_file("--record", args.record)
+    if args.duration is not None and args.duration > 86400:
+        raise CliError(
+            f"--duration {args.duration}; allowed: up to 86400 s (leave it out to run until Ctrl-C)"
+        )
     result = run_show(params, args.mode, args.duration, args.record, args.port)
     _emit(args, result, f"showed {args.mode} mode for {result['simulated_s']:.2f} s")
 
@@ -214,10 +217,10 @@ def _heart_scenario(args):
     """The scenario with the command line's station shorthands applied, checked."""
     from diagrams.experiments.heart.scenario import load_scenario, validate_scenario
 
-    if args.scenario and not Path(args.scenario).is_file():
-        raise CliError(f"--scenario {args.scenario}: no such file")
+    if args.scenario is not None:
+        existing_file("--scenario", args.scenario)
     scenario = load_scenario(args.scenario, args.scenario_text)
-    if args.robot:
+    if args.robot is not None:
         scenario.robot = _params(args)
     if args.hardware:
         if not args.port or not args.camera:

@@ -46,8 +46,8 @@ def run_report(params: RobotParams, out_dir: str | Path = "out", dt: float = 1e-
     interrupted, but only once a run has finished (a refused or failed start keeps earlier files)."""
     check_positive("--dt", dt, "s")
     check_positive("--duration", duration, "s")
-    if dt > 0.1 or dt >= duration:
-        raise ValueError(f"--dt {dt}; allowed: (0, 0.1] s and shorter than --duration ({duration} s)")
+    if not 1e-5 <= dt <= 0.1 or dt >= duration:
+        raise ValueError(f"--dt {dt}; allowed: 1e-05 to 0.1 s and shorter than --duration ({duration} s)")
     if duration > 60:
         raise ValueError(f"--duration {duration}; allowed: (0, 60] s (the reference leaves the workspace)")
     out = writable_dir("--out", out_dir)

@@ -7,7 +7,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from ckm_drake.params import RobotParams, validate_robot_params
 from ckm_drake.plant import PlantParams
-from diagrams.checks import check_camera, check_fields, check_plant, check_station, one_line
+from diagrams.checks import check_camera, check_fields, check_plant, check_range, check_station, one_line
 from diagrams.stations import StationConfig
 from systems.sim_camera import SimCameraConfig
 
@@ -88,23 +88,24 @@ def validate_scenario(s: HeartScenario) -> None:
     check_fields(
         s,
         "",
-        positive=[
-            "gain",
-            "laser_to_screen",
-            "camera_to_screen",
-            "heart_duration",
-            "servo_rate",
-            "control_rate",
-            "slider_max_rate",
-            "calibration_settle",
-            "meshcat_publish_period",
-        ],
-        non_negative=["approach_time", "posture_gain", "first_points"],
+        positive=["servo_rate", "control_rate"],
+        ranges={
+            "laser_to_screen": (0.01, 1.0, "m"),
+            "camera_to_screen": (0.05, 2.0, "m"),
+            "heart_duration": (0.1, 600.0, "s"),
+            "approach_time": (0.0, 60.0, "s"),
+            "first_points": (0, 322, "(0: all)"),
+            "slider_max_rate": (1e-4, 0.2, "m/s"),
+            "calibration_settle": (0.05, 10.0, "s"),
+            "meshcat_publish_period": (1e-3, 1.0, "s"),
+        },
         choices={"controller": CONTROLLERS, "reference": REFERENCES},
     )
-    if not s.calibration_offsets or len(set(s.calibration_offsets)) < 2:
+    check_range("gain", s.gain, 1e-3, s.servo_rate, "1/s (up to servo_rate: a faster loop rings)")
+    check_range("posture_gain", s.posture_gain, 0.0, s.control_rate, "1/s (up to control_rate)")
+    if not 2 <= len(set(s.calibration_offsets)) == len(s.calibration_offsets) <= 7:
         raise ValueError(
-            f"calibration_offsets = {s.calibration_offsets}; allowed: at least 2 different offsets [m]"
+            f"calibration_offsets = {s.calibration_offsets}; allowed: 2 to 7 different offsets [m]"
         )
     if max(abs(v) for v in s.calibration_offsets) > 0.05:
         raise ValueError(f"calibration_offsets = {s.calibration_offsets}; allowed: within +/-0.05 m")
@@ -120,8 +121,6 @@ def validate_scenario(s: HeartScenario) -> None:
             f"heart_duration = {s.heart_duration} s; allowed: longer than plant.time_step "
             f"= {s.plant.time_step} s"
         )
-    if s.first_points > 322:
-        raise ValueError(f"first_points = {s.first_points}; allowed: 0 (all) to 322")
     if s.plant.mode != "tendon":
         raise ValueError(f"plant.mode = {s.plant.mode!r}; allowed: 'tendon' (the servo drives the sliders)")
     if s.camera_to_screen <= s.camera.near:
