@@ -4,7 +4,9 @@ from hypothesis import settings
 
 from ckm_drake.params import RobotParams
 
-settings.register_profile("ci", max_examples=60, deadline=None)
+# Derandomized: the same examples on every run, so that CI's verdict is reproducible; a failure that a
+# random search finds is kept as an @example of the test that found it.
+settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.load_profile("ci")
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from conftest import central_difference, paper_eq11
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from ckm_drake.kinematics import (
@@ -78,6 +78,7 @@ def test_geometric_jacobian_bending_matches_differences(u):
 
 
 @given(bending_configs)
+@example(np.array([2.625, -5.0, 1.5, -0.75, 0.0, -5.0]))
 def test_jacobians_arc_coordinates_match_differences(u):
     from ckm_drake.params import RobotParams
 
@@ -93,7 +94,10 @@ def test_jacobians_arc_coordinates_match_differences(u):
     # The tangent angles are atan2 values: a difference across their +/-pi cut is off by 2 pi / 2h.
     h = 1e-6
     fd_p[3:] = np.angle(np.exp(1j * fd_p[3:] * 2 * h)) / (2 * h)
-    np.testing.assert_allclose(Jp, fd_p, atol=1e-7)
+    # Near the tangent angles' singular direction their rates reach hundreds of rad per unit, and the
+    # central difference's truncation error (h^2 times the third derivative) grows with them: a relative
+    # bound as well (the example below, found by a random search, is off by 1e-6 relative).
+    np.testing.assert_allclose(Jp, fd_p, rtol=1e-5, atol=1e-7)
 
 
 def test_bending_jacobian_smooth_at_straight_pose(params):
