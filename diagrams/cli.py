@@ -22,6 +22,8 @@ from diagrams.checks import existing_file, one_line, writable_dir, writable_file
 from diagrams.signals import Stopped, install_stop_handlers
 
 NUMBER_LIST_OPTIONS = ("--q", "--target", "--axis")
+DEFAULT_MODEL = Path(__file__).parent.parent / "ckm_drake" / "models" / "socket_plug" / "model.onnx"
+"""The shipped socket/plug detector."""
 """Options that take a comma-separated list of numbers, which may start with a minus sign."""
 
 
@@ -314,6 +316,51 @@ def cmd_demo(args) -> None:
     _emit(args, payload, "\n\n".join(texts + [velocity_text]))
 
 
+def cmd_dataset(args) -> None:
+    from diagrams.dataset import DatasetConfig, main_progress, write_dataset
+
+    out = writable_dir("--out", args.out)
+    config = DatasetConfig(images=args.images, seed=args.seed, split=args.split)
+    counts = write_dataset(config, out, None if args.json else main_progress)
+    if not args.json:
+        print(file=sys.stderr)
+    text = (
+        f"wrote {counts['images']} {args.split} images to {out}/images/{args.split} "
+        f"({counts['socket']} socket and {counts['plug']} plug boxes; plug in {counts['plugged']}, loose in "
+        f"{counts['loose']}, absent from {counts['absent']}) and {out}/data.yaml"
+    )
+    _emit(args, {"split": args.split, "out": str(out), **counts}, text)
+
+
+def cmd_detector_eval(args) -> None:
+    from diagrams.detector_eval import evaluate, format_figures
+    from diagrams.runner import write_json
+
+    model = existing_file("--model", args.model)
+    data = Path(args.data)
+    if not (data / "images" / args.split).is_dir():
+        raise CliError(f"--data {args.data}: no images/{args.split} folder (make one with `ckm dataset`)")
+    json_file = _json_file(args)
+    figures = evaluate(model, data, args.split, input_size=args.input_size, score_threshold=args.threshold)
+    figures["model"] = str(model)
+    if json_file:
+        write_json(Path(json_file), figures)
+    _emit(args, figures, format_figures(figures))
+
+
+def cmd_train_detector(args) -> None:
+    from diagrams import detector_training
+
+    try:
+        import torch  # noqa: F401
+        import ultralytics  # noqa: F401
+    except ImportError as e:
+        raise CliError(
+            f"training needs the optional extra: pip install -e '.[train]' ({e.name} is missing)"
+        ) from e
+    detector_training.main(["--data", args.data, "--out", args.out, "--epochs", str(args.epochs)])
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ckm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -397,6 +444,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--parent-pid", dest="parent_pid", type=_integer(1, 2**22), help="exit when this process has exited"
     )
+    p = add("dataset", cmd_dataset, "labelled socket/plug images from the simulated D435i (YOLO txt)")
+    p.add_argument("--images", type=_integer(1, 100_000), default=100, help="how many images (default 100)")
+    p.add_argument("--seed", type=_integer(0, 2**31 - 1), default=0, help="the set's seed (default 0)")
+    p.add_argument("--out", required=True, help="the data set's folder (images/, labels/, data.yaml)")
+    p.add_argument("--split", choices=["train", "val", "test"], default="train")
+    p = add("detector", cmd_detector_eval, "detector figures on a labelled split (`ckm detector eval`)", True)
+    p.add_argument("action", choices=["eval"])
+    p.add_argument("--data", required=True, help="a data set folder from `ckm dataset`")
+    p.add_argument("--split", choices=["train", "val", "test"], default="test")
+    p.add_argument(
+        "--model", default=str(DEFAULT_MODEL), help="an ONNX YOLO model (default: the shipped one)"
+    )
+    p.add_argument("--input-size", dest="input_size", type=_integer(64, 1280), default=320)
+    p.add_argument("--threshold", type=_probability, default=0.25, help="operating score threshold")
+    p = add("train-detector", cmd_train_detector, "train the socket/plug detector (needs the 'train' extra)")
+    p.add_argument(
+        "--data", required=True, help="a data set folder from `ckm dataset` (train and val splits)"
+    )
+    p.add_argument("--out", required=True, help="the model folder; a rerun resumes from its last epoch")
+    p.add_argument("--epochs", type=_integer(1, 2000), default=60)
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--jobs", type=jobs, default=2, help="heart runs in parallel processes, 1-64 (default 2)")

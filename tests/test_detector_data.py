@@ -1,0 +1,199 @@
+"""The socket and plug models, the labelled data set and the detector evaluation."""
+
+import json
+import signal
+
+import cv2
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from ckm_drake.socket_plug import (
+    BLADE_SPACING,
+    BLADE_THICKNESS,
+    HOT_BLADE_WIDTH,
+    NEUTRAL_BLADE_WIDTH,
+    SocketLook,
+    SocketParams,
+    plug_parts,
+    receptacle_parts,
+)
+from ckm_drake.yolo_stand_in import write_known_boxes_onnx
+from diagrams.cli import main
+from diagrams.dataset import DatasetConfig, boxes_from_labels, build_scene, render, write_dataset
+from diagrams.detector_eval import average_precision, evaluate, iou
+
+
+def _extent(part):
+    size = np.array([part.shape.width(), part.shape.depth(), part.shape.height()])
+    centre = part.X.translation()
+    return centre - size / 2, centre + size / 2
+
+
+def test_nema_blades_fit_their_slots_with_the_clearance():
+    params = SocketParams(clearance=0.35e-3)
+    look = SocketLook()
+    parts = {p.name: p for p in receptacle_parts(params, look)}
+    blades = {p.name: p for p in plug_parts(params, look)}
+    for i, width in enumerate((HOT_BLADE_WIDTH, NEUTRAL_BLADE_WIDTH)):
+        lo_b, hi_b = _extent(blades[f"plug_blade{i}"])  # the plug fully in: X_RP = identity
+        assert hi_b[1] - lo_b[1] == pytest.approx(width) and hi_b[0] - lo_b[0] == pytest.approx(
+            BLADE_THICKNESS
+        )
+        # the cavity between the side walls (x) and the end walls (y)
+        inner_x = (
+            _extent(parts[f"receptacle_slot{i}_side-1"])[1][0],
+            _extent(parts[f"receptacle_slot{i}_side1"])[0][0],
+        )
+        inner_y = (
+            _extent(parts[f"receptacle_slot{i}_end-1"])[1][1],
+            _extent(parts[f"receptacle_slot{i}_end1"])[0][1],
+        )
+        assert inner_x[0] < lo_b[0] and hi_b[0] < inner_x[1]
+        assert inner_y[0] < lo_b[1] and hi_b[1] < inner_y[1]
+        assert inner_x[1] - inner_x[0] == pytest.approx(BLADE_THICKNESS + 2 * params.clearance)
+        assert inner_y[1] - inner_y[0] == pytest.approx(width + 2 * params.clearance)
+        floor = _extent(parts[f"receptacle_slot{i}_floor"])[1][2]
+        assert floor < lo_b[2]  # the slot is deeper than the blade is long
+    assert abs(_extent(blades["plug_blade1"])[0][0] - _extent(blades["plug_blade0"])[0][0]) == pytest.approx(
+        BLADE_SPACING
+    )
+
+
+def test_label_boxes_are_the_visible_extent():
+    label = np.zeros((10, 20), np.int32)
+    label[2:5, 3:9] = 7  # 18 pixels: too few for a box
+    assert boxes_from_labels(label, {7: 0}) == []
+    label = np.zeros((100, 200), np.int32)
+    label[20:40, 50:110] = 7
+    ((c, x, y, w, h),) = boxes_from_labels(label, {7: 1})
+    assert (c, x * 200, y * 100, w * 200, h * 100) == (1, 80.0, 30.0, 60.0, 20.0)
+
+
+def test_a_rendered_socket_box_matches_the_pinhole(tmp_path):
+    """Looking straight at a single receptacle from 0.3 m, its labelled box is where and as large as the
+    pinhole model puts the 35 x 40 mm receptacle face."""
+    rng = np.random.default_rng(0)
+    config = DatasetConfig()
+    scene = build_scene(rng, config, SocketLook(layout="single"), tmp_path, "t")
+    context = scene.diagram.CreateDefaultContext()
+    X_WC = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, 0.3])  # +z into the wall
+    hidden = [RigidTransform([0, 0, -2.0])] * len(scene.distractors)
+    rgb, label = render(scene, context, X_WC, RigidTransform([0, 0, -1.0]), hidden)
+    classes = {int(b.index()): 0 for b in scene.receptacle_bodies}
+    ((c, x, y, w, h),) = boxes_from_labels(label, classes)
+    assert c == 0
+    assert x * 640 == pytest.approx(320, abs=2) and y * 480 == pytest.approx(240, abs=2)
+    assert w * 640 == pytest.approx(615 * 0.035 / 0.3, rel=0.05)  # the face is 0.3 m away
+    assert h * 480 == pytest.approx(615 * 0.040 / 0.3, rel=0.05)
+    assert rgb.shape == (480, 640, 3)
+
+
+def test_the_data_set_is_labelled_and_the_same_seed_gives_the_same_set(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    counts = write_dataset(DatasetConfig(images=6, seed=3, per_scene=3), a)
+    write_dataset(DatasetConfig(images=6, seed=3, per_scene=3), b)
+    assert counts["images"] == 6 and counts["socket"] >= 3
+    names = sorted(p.name for p in (a / "labels" / "train").iterdir())
+    assert len(names) == 6
+    for name in names:
+        assert (a / "labels" / "train" / name).read_text() == (b / "labels" / "train" / name).read_text()
+        for row in (a / "labels" / "train" / name).read_text().splitlines():
+            cls, *box = row.split()
+            assert cls in ("0", "1") and all(0 <= float(v) <= 1 for v in box)
+    img_a = cv2.imread(str(a / "images" / "train" / names[0].replace(".txt", ".jpg")))
+    img_b = cv2.imread(str(b / "images" / "train" / names[0].replace(".txt", ".jpg")))
+    assert np.array_equal(img_a, img_b)
+    data = (a / "data.yaml").read_text()
+    assert "train: images/train" in data and "0: socket" in data and "1: plug" in data
+
+
+def test_average_precision_on_known_rankings():
+    assert average_precision([0.9, 0.8], [True, True], 2) == pytest.approx(1.0)
+    # TP, FP, TP of 2 truths: precision 1 up to recall 0.5, then 2/3 (COCO's 101 recall points)
+    assert average_precision([0.9, 0.8, 0.7], [True, False, True], 2) == pytest.approx(
+        (51 + 50 * 2 / 3) / 101
+    )
+    assert average_precision([0.9], [True], 2) == pytest.approx(51 / 101)  # recall stops at 0.5
+    assert average_precision([], [], 3) == 0.0
+    assert iou(np.array([0, 0, 10, 10]), np.array([5, 0, 15, 10])) == pytest.approx(50 / 150)
+
+
+def test_evaluation_through_the_runtime_on_known_boxes(tmp_path):
+    """A model that always finds the same two boxes, on images whose labels are exactly those boxes (and
+    one image with none): AP 1, every centre error 0, the extra image's boxes count as false positives."""
+    predictions = [[160.0, 120.0, 40.0, 20.0, 0.9, 0.05], [170.0, 125.0, 30.0, 30.0, 0.1, 0.8]]
+    model = write_known_boxes_onnx(tmp_path / "known.onnx", 320, predictions)
+    (tmp_path / "images" / "test").mkdir(parents=True)
+    (tmp_path / "labels" / "test").mkdir(parents=True)
+    for k in range(4):
+        cv2.imwrite(
+            str(tmp_path / "images" / "test" / f"test_0000_{k:06d}.jpg"), np.zeros((480, 640, 3), np.uint8)
+        )
+        if k < 3:  # socket [280, 140, 360, 180], plug [310, 140, 370, 200] in the image
+            rows = "0 0.5 0.333333 0.125 0.083333\n1 0.53125 0.354167 0.09375 0.125\n"
+            (tmp_path / "labels" / "test" / f"test_0000_{k:06d}.txt").write_text(rows)
+    f = evaluate(model, tmp_path, "test")
+    for name in ("socket", "plug"):
+        c = f["classes"][name]
+        assert c["truths"] == 3
+        assert c["AP50"] == pytest.approx(1.0) and c["AP50_95"] == pytest.approx(1.0)
+        assert c["precision"] == pytest.approx(0.75) and c["recall"] == pytest.approx(1.0)
+        assert c["centre_error_median_px"] == pytest.approx(0.0, abs=0.01)
+    assert f["images"] == 4 and f["latency_ms"]["median"] > 0
+
+
+@pytest.fixture
+def run_cli(capsys):
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+
+    def run(*argv):
+        status = main([str(a) for a in argv])
+        out = capsys.readouterr()
+        return status, out.out, out.err
+
+    yield run
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["dataset", "--images", "0", "--out", "x"], "argument --images: 0; allowed: 1-100000"),
+        (["dataset", "--split", "dev", "--out", "x"], "argument --split: invalid choice: 'dev'"),
+        (["dataset", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
+        (["dataset", "--images", "3"], "the following arguments are required: --out"),
+        (
+            ["detector", "eval", "--data", ".", "--model", "/no/model.onnx"],
+            "--model /no/model.onnx: no such file",
+        ),
+        (
+            ["detector", "eval", "--data", "/nowhere", "--model", "/etc/hostname"],
+            "--data /nowhere: no images/test",
+        ),
+        (
+            ["detector", "eval", "--data", ".", "--threshold", "2"],
+            "argument --threshold: 2; allowed: a probability",
+        ),
+        (["detector", "train"], "argument action: invalid choice: 'train'"),
+        (
+            ["train-detector", "--data", "d", "--out", "m", "--epochs", "0"],
+            "argument --epochs: 0; allowed: 1-2000",
+        ),
+    ],
+)
+def test_detector_commands_refuse_bad_input(run_cli, argv, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    status, out, err = run_cli(*argv)
+    assert status == 2 and len(err.strip().splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "x").exists()
+
+
+def test_dataset_command_writes_a_labelled_split(run_cli, tmp_path):
+    status, out, err = run_cli(
+        "dataset", "--images", "3", "--seed", "5", "--split", "val", "--out", tmp_path, "--json"
+    )
+    assert status == 0, err
+    payload = json.loads(out)
+    assert payload["images"] == 3 and len(list((tmp_path / "labels" / "val").iterdir())) == 3
