@@ -197,3 +197,40 @@ def test_dataset_command_writes_a_labelled_split(run_cli, tmp_path):
     assert status == 0, err
     payload = json.loads(out)
     assert payload["images"] == 3 and len(list((tmp_path / "labels" / "val").iterdir())) == 3
+
+
+def test_shipped_detector_finds_a_rendered_socket(tmp_path):
+    """The shipped model in a YoloDetector on rendered scenes: the socket's tracking point lies inside the
+    receptacle's projected face, at three distances."""
+    from pydrake.systems.analysis import Simulator
+
+    from ckm_drake.images import rgb_to_image
+    from ckm_drake.yolo import YoloModel
+    from diagrams.cli import DEFAULT_MODEL
+    from systems.yolo_detector import YoloDetector
+
+    if not DEFAULT_MODEL.exists():
+        pytest.skip(f"no shipped model at {DEFAULT_MODEL}")
+    meta = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())
+    model = YoloModel(DEFAULT_MODEL, meta["classes"], input_size=meta["input_size"], score_threshold=0.25)
+    found = 0
+    for k, distance in enumerate((0.2, 0.3, 0.45)):
+        rng = np.random.default_rng(100 + k)
+        scene = build_scene(rng, DatasetConfig(), SocketLook(layout="single"), tmp_path, f"s{k}")
+        context = scene.diagram.CreateDefaultContext()
+        X_WC = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.01, -0.005, distance])
+        hidden = [RigidTransform([0, 0, -2.0])] * len(scene.distractors)
+        rgb, _ = render(scene, context, X_WC, RigidTransform([0, 0, -1.0]), hidden)
+        detector = YoloDetector(model, "socket", period=0.1)
+        ctx = detector.CreateDefaultContext()
+        detector.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(rgb))
+        detector.GetInputPort("image_time").FixValue(ctx, [0.0])
+        Simulator(detector, ctx).AdvanceTo(0.15)
+        features = detector.GetOutputPort("features").Eval(ctx)
+        half_w, half_h = 615 * 0.0175 / distance, 615 * 0.020 / distance  # the 35 x 40 mm face
+        u, v = 320 - 615 * 0.01 / distance, 240 - 615 * 0.005 / distance  # its centre in the image
+        if features.valid:
+            du, dv = np.abs(features.pixels[0] - [u, v])
+            assert du < half_w and dv < half_h, (features.pixels, u, v)
+            found += 1
+    assert found >= 2
