@@ -317,8 +317,19 @@ def cmd_demo(args) -> None:
 
 
 def cmd_dataset(args) -> None:
-    from diagrams.dataset import DatasetConfig, main_progress, write_dataset
+    from diagrams.dataset import DatasetConfig, frames_for_labelling, main_progress, write_dataset
 
+    if args.from_video is not None:
+        source = Path(args.from_video)
+        if not source.exists():
+            raise CliError(f"--from-video {args.from_video}: no such file or folder")
+        out = writable_dir("--out", args.out)
+        n = frames_for_labelling(source, out, every=args.every, progress=None if args.json else main_progress)
+        if not args.json:
+            print(file=sys.stderr)
+        text = f"wrote {n} frames to {out}/images/unlabelled for labelling (YOLO txt in labels/unlabelled)"
+        _emit(args, {"frames": n, "out": str(out)}, text)
+        return
     out = writable_dir("--out", args.out)
     config = DatasetConfig(images=args.images, seed=args.seed, split=args.split)
     counts = write_dataset(config, out, None if args.json else main_progress)
@@ -449,6 +460,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_integer(0, 2**31 - 1), default=0, help="the set's seed (default 0)")
     p.add_argument("--out", required=True, help="the data set's folder (images/, labels/, data.yaml)")
     p.add_argument("--split", choices=["train", "val", "test"], default="train")
+    p.add_argument(
+        "--from-video",
+        dest="from_video",
+        help="instead of rendering: a video file's frames (or a folder's images) to label, e.g. a D435i's",
+    )
+    p.add_argument(
+        "--every", type=_integer(1, 10_000), default=10, help="with --from-video: every N-th frame"
+    )
     p = add("detector", cmd_detector_eval, "detector figures on a labelled split (`ckm detector eval`)", True)
     p.add_argument("action", choices=["eval"])
     p.add_argument("--data", required=True, help="a data set folder from `ckm dataset`")

@@ -346,5 +346,43 @@ def write_dataset(config: DatasetConfig, out: Path, progress=None) -> dict:
     return counts
 
 
+def frames_for_labelling(source: Path, out: Path, every: int = 10, limit: int = 2000, progress=None) -> int:
+    """Frames of a video file (every ``every``-th), or the images of a folder, as JPEGs in
+    OUT/images/unlabelled, for labelling in YOLO's format (e.g. with a labelling tool that writes
+    OUT/labels/unlabelled/NAME.txt); returns how many were written."""
+    folder = out / "images" / "unlabelled"
+    folder.mkdir(parents=True, exist_ok=True)
+    written = 0
+    if source.is_dir():
+        paths = sorted(p for p in source.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png", ".bmp"))
+        for path in paths[:limit]:
+            image = cv2.imread(str(path))
+            if image is None:
+                continue
+            cv2.imwrite(str(folder / f"{path.stem}.jpg"), image, [cv2.IMWRITE_JPEG_QUALITY, 95])
+            written += 1
+            if progress:
+                progress(f"{written} frames")
+        return written
+    capture = cv2.VideoCapture(str(source))
+    if not capture.isOpened():
+        raise ValueError(f"--from-video {source}: not a video OpenCV can read")
+    k = 0
+    try:
+        while written < limit:
+            ok, image = capture.read()
+            if not ok:
+                break
+            if k % every == 0:
+                cv2.imwrite(str(folder / f"{source.stem}_{k:06d}.jpg"), image, [cv2.IMWRITE_JPEG_QUALITY, 95])
+                written += 1
+                if progress:
+                    progress(f"{written} frames")
+            k += 1
+    finally:
+        capture.release()
+    return written
+
+
 def main_progress(text: str) -> None:
     print(f"\r{text:60s}", end="", file=sys.stderr, flush=True)

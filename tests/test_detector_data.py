@@ -234,3 +234,19 @@ def test_shipped_detector_finds_a_rendered_socket(tmp_path):
             assert du < half_w and dv < half_h, (features.pixels, u, v)
             found += 1
     assert found >= 2
+
+
+def test_frames_from_a_video_for_labelling(run_cli, tmp_path):
+    video = tmp_path / "d435i.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (64, 48))
+    for k in range(25):
+        writer.write(np.full((48, 64, 3), 10 * k, np.uint8))
+    writer.release()
+    status, out, err = run_cli(
+        "dataset", "--from-video", video, "--every", "10", "--out", tmp_path / "d", "--json"
+    )
+    assert status == 0, err
+    assert json.loads(out)["frames"] == 3  # frames 0, 10 and 20
+    assert len(list((tmp_path / "d" / "images" / "unlabelled").glob("*.jpg"))) == 3
+    status, _, err = run_cli("dataset", "--from-video", tmp_path / "none.avi", "--out", tmp_path / "e")
+    assert status == 2 and "--from-video" in err and "no such file" in err
