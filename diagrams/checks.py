@@ -101,6 +101,8 @@ def check_station(s) -> None:
     allowed = [b.value for b in Backend]
     if s.backend not in allowed:
         raise ValueError(f"station.backend = {s.backend!r}; allowed: {', '.join(map(repr, allowed))}")
+    if s.emulator not in ("python", "firmware"):
+        raise ValueError(f"station.emulator = {s.emulator!r}; allowed: 'python', 'firmware'")
     if s.backend == Backend.ROBOT:
         check_serial_port(s.port, "--port")
     if s.backend != Backend.SIMULATED:

@@ -262,6 +262,8 @@ def cmd_emulate_teensy(args) -> None:
                 f"--link {args.link}: exists and is not an emulator's link to a pty; allowed: a free path"
             )
     writable_dir("--link's folder", link.parent if str(link.parent) else ".")
+    if args.device == "firmware":
+        _exec_firmware(args)
     config = EmulatorConfig(
         drop_probability=args.drop, corrupt_probability=args.corrupt, reply_delay=args.delay
     )
@@ -281,6 +283,26 @@ def cmd_emulate_teensy(args) -> None:
     finally:
         emulator.stop()
         server.join(5)
+
+
+def _exec_firmware(args) -> None:
+    """Replaces this process with the firmware core's PC build behind a pty (built first if need be)."""
+    from diagrams.firmware import firmware_device
+
+    binary = firmware_device()
+    argv = [str(binary), "--link", args.link]
+    for option, value in (
+        ("--duration", args.duration),
+        ("--drop", args.drop),
+        ("--corrupt", args.corrupt),
+        ("--delay", args.delay),
+        ("--unplug-at", args.unplug_at),
+        ("--parent-pid", args.parent_pid),
+    ):
+        if value is not None:
+            argv += [option, str(value)]
+    sys.stdout.flush()
+    os.execv(binary, argv)
 
 
 def _alive(pid: int) -> bool:
@@ -454,6 +476,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--parent-pid", dest="parent_pid", type=_integer(1, 2**22), help="exit when this process has exited"
+    )
+    p.add_argument(
+        "--device",
+        choices=["python", "firmware"],
+        default="python",
+        help="the Python emulator, or the firmware's C++ core built for the PC (make -C firmware host)",
     )
     p = add("dataset", cmd_dataset, "labelled socket/plug images from the simulated D435i (YOLO txt)")
     p.add_argument("--images", type=_integer(1, 100_000), default=100, help="how many images (default 100)")

@@ -140,16 +140,16 @@ class TeensyDevice:
 
     def _setpoint(self, msg: Message, now: float) -> None:
         sp = Setpoint.unpack(msg.payload)
-        self.faults &= ~(Fault.OUT_OF_TRAVEL | Fault.TOO_FAST)
         if not (self.enabled and self.homed):
-            return
-        if any(abs(p) > self.config.travel + 1e-9 for p in sp.positions):
+            return  # ignored while stopped; the fault bits stay as they are
+        if not all(abs(p) <= self.config.travel + 1e-9 for p in sp.positions):  # NaN is refused too
             self.faults |= Fault.OUT_OF_TRAVEL
             return
         jump = max(abs(p - x) for p, x in zip(sp.positions, self.positions, strict=True))
         if jump > self.config.max_jump + 1e-9:
             self.faults |= Fault.TOO_FAST
             return
+        self.faults &= ~(Fault.OUT_OF_TRAVEL | Fault.TOO_FAST)  # both clear at the next accepted set-point
         self.targets = list(sp.positions)
         self.applied_sequence = msg.sequence
         self.applied_setpoints.append((now, msg.sequence))
@@ -183,7 +183,11 @@ class TeensyDevice:
                 self.positions[i] += move
         if now < self._next_status:
             return b""
-        self._next_status = now + self.config.status_period
+        # A fixed schedule: one period after the due time, not after this late tick (else the stream runs
+        # slow by a tick per frame); after a long stall it starts again from now.
+        period = self.config.status_period
+        late = now - self._next_status > period
+        self._next_status = now + period if late else self._next_status + period
         self._status_sequence = (self._status_sequence + 1) & 0xFFFF
         status = Status(
             tuple(self.positions),

@@ -152,12 +152,41 @@ def test_reader_survives_garbage_and_split_frames():
 # --- the link against the emulator ----------------------------------------------------------------------
 
 
-@pytest.fixture
-def emulator(tmp_path):
-    """Starts emulators served on threads (with serve()'s fault options); stops them afterwards."""
+class FirmwareDevice:
+    """The firmware core's PC build on a pty, started as a process with the same fault options."""
+
+    def __init__(self, link_path: str, config: EmulatorConfig | None, serve: dict):
+        from diagrams.firmware import firmware_device
+
+        config = config or EmulatorConfig()
+        argv = [str(firmware_device()), "--link", link_path, "--duration", str(serve.get("duration", 20.0))]
+        argv += ["--drop", str(config.drop_probability), "--corrupt", str(config.corrupt_probability)]
+        argv += ["--delay", str(config.reply_delay), "--seed", str(config.seed)]
+        for key in ("unplug_at", "stall_at", "stall_for"):
+            if serve.get(key) is not None:
+                argv += ["--" + key.replace("_", "-"), str(serve[key])]
+        assert serve.get("replug_after", 0.5) == 0.5, "the firmware device replugs after 0.5 s"
+        self.link_path = link_path
+        self.process = subprocess.Popen(argv, stdout=subprocess.PIPE, text=True)
+        assert self.process.stdout.readline().strip() == link_path
+        self.started = time.monotonic()
+
+    def stop(self) -> None:
+        self.process.terminate()
+        self.process.wait(timeout=5)
+
+
+@pytest.fixture(params=["python", "firmware"])
+def emulator(request, tmp_path):
+    """Starts devices (with serve()'s fault options) and stops them afterwards: the Python emulator on a
+    thread, and the firmware's C++ core built for the PC as a process; the link tests run against both."""
     running = []
 
     def start(config=None, **serve):
+        if request.param == "firmware":
+            emu = FirmwareDevice(str(tmp_path / "teensy"), config, {"duration": 20.0, **serve})
+            running.append((emu, None))
+            return emu
         emu = PtyEmulator(str(tmp_path / "teensy"), config)
         options = {"duration": 20.0, **serve}
         thread = threading.Thread(target=emu.serve, kwargs=options, daemon=True)
@@ -165,10 +194,12 @@ def emulator(tmp_path):
         running.append((emu, thread))
         return emu
 
+    start.kind = request.param
     yield start
     for emu, thread in running:
         emu.stop()
-        thread.join(timeout=5)
+        if thread is not None:
+            thread.join(timeout=5)
 
 
 def open_link(emu, tmp_path, **kw):
@@ -339,6 +370,8 @@ def test_estop_during_motion(emulator, tmp_path):
 
 
 def test_burst_after_stall_applies_the_newest(emulator, tmp_path):
+    if emulator.kind == "firmware":
+        pytest.skip("reads the Python device's log of applied set-points; the C++ tests check the burst rule")
     emu = emulator(duration=4.0, stall_at=1.0, stall_for=0.15)
     with open_link(emu, tmp_path) as link:
         enable(link)
@@ -478,11 +511,12 @@ def _dry_run_command(tmp_path, video, scenario: str) -> list[str]:
     ]
 
 
-def test_heart_dry_run_against_the_emulator(tmp_path):
+@pytest.mark.parametrize("device", ["python", "firmware"])
+def test_heart_dry_run_against_the_emulator(tmp_path, device):
     video = _video(tmp_path)
     scenario = (
         "{heart_duration: 7.0, first_points: 3, approach_time: 0.5, calibration_offsets: [-0.005, 0.005],"
-        " calibration_settle: 0.3}"
+        f" calibration_settle: 0.3, station: {{emulator: {device}}}}}"
     )
     r = subprocess.run(
         _dry_run_command(tmp_path, video, scenario) + ["--json"],

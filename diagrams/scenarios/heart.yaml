@@ -5,6 +5,7 @@ station:
   backend: simulated
   port: ''
   camera: ''
+  emulator: python
 robot:
   modules:
   - length: 0.17

@@ -39,6 +39,9 @@ class StationConfig:
     camera: str = ""
     """The real camera (backends 'emulator' and 'robot'): a device index, a video file, a stream URL or
     'realsense'."""
+    emulator: str = "python"
+    """Backend 'emulator': 'python' (hardware_interface/teensy_emulator.py) or 'firmware' (the firmware's
+    C++ core built for the PC, firmware/host)."""
 
     @property
     def kind(self) -> Backend:

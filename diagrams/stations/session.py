@@ -47,8 +47,9 @@ class Hardware:
 
 
 @contextlib.contextmanager
-def hardware_session(port: str, camera: str, out_dir: str | Path):
-    """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log."""
+def hardware_session(port: str, camera: str, out_dir: str | Path, device: str = "python"):
+    """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log. With ``port`` 'emulator',
+    ``device`` says which emulator is spawned: 'python' or 'firmware' (the C++ core built for the PC)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _warm_up()
@@ -67,6 +68,8 @@ def hardware_session(port: str, camera: str, out_dir: str | Path):
                     link_path,
                     "--parent-pid",
                     str(os.getpid()),
+                    "--device",
+                    device,
                 ],
                 stdout=subprocess.PIPE,
                 text=True,

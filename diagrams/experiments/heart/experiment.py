@@ -337,7 +337,7 @@ def run_heart(
     total = len(point_counts) * runs
     status = "failed"
     with (
-        hardware_session(scenario.station.link_port, scenario.station.camera, out)
+        hardware_session(scenario.station.link_port, scenario.station.camera, out, scenario.station.emulator)
         if scenario.station.on_hardware
         else contextlib.nullcontext()
     ) as hardware:

@@ -1,0 +1,230 @@
+// Tests of the firmware core on the PC: the protocol's standard vectors and the device's behaviour in
+// simulated time. Prints "N passed, N failed" and exits non-zero on a failure.
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+#include "../core/device.hpp"
+
+namespace {
+
+int passed = 0, failed = 0;
+
+void check(bool ok, const char* what, int line) {
+  if (ok) {
+    ++passed;
+  } else {
+    ++failed;
+    std::printf("FAILED line %d: %s\n", line, what);
+  }
+}
+#define CHECK(x) check((x), #x, __LINE__)
+
+using Bytes = std::vector<uint8_t>;
+
+Bytes run(uint8_t from, int count) {  // from, from + 1, ... (count bytes, wrapping)
+  Bytes b;
+  for (int k = 0; k < count; ++k) b.push_back(static_cast<uint8_t>(from + k));
+  return b;
+}
+
+void test_crc_and_cobs_vectors() {
+  const char* s = "123456789";
+  CHECK(ckm::crc16(reinterpret_cast<const uint8_t*>(s), 9) == 0x29B1);
+  struct Vector {
+    Bytes in, out;
+  };
+  Bytes r1 = run(1, 254), r0 = run(0, 255), r255 = run(1, 255);
+  Bytes e1 = {0xFF};
+  e1.insert(e1.end(), r1.begin(), r1.end());
+  Bytes e0 = {0x01, 0xFF};
+  e0.insert(e0.end(), r1.begin(), r1.end());
+  Bytes e255 = e1;
+  e255.push_back(0x02);
+  e255.push_back(0xFF);
+  Bytes r2 = run(2, 254);
+  r2.push_back(0x00);
+  Bytes e2 = {0xFF};
+  e2.insert(e2.end(), r2.begin(), r2.end() - 1);
+  e2.push_back(0x01);
+  e2.push_back(0x01);
+  const Vector vectors[] = {
+      {{0x00}, {0x01, 0x01}},
+      {{0x00, 0x00}, {0x01, 0x01, 0x01}},
+      {{0x00, 0x11, 0x00}, {0x01, 0x02, 0x11, 0x01}},
+      {{0x11, 0x22, 0x00, 0x33}, {0x03, 0x11, 0x22, 0x02, 0x33}},
+      {{0x11, 0x22, 0x33, 0x44}, {0x05, 0x11, 0x22, 0x33, 0x44}},
+      {{0x11, 0x00, 0x00, 0x00}, {0x02, 0x11, 0x01, 0x01, 0x01}},
+      {r1, e1},
+      {r0, e0},
+      {r255, e255},
+      {r2, e2},
+  };
+  for (const Vector& v : vectors) {
+    uint8_t enc[600], dec[600];
+    const size_t n = ckm::cobs_encode(v.in.data(), v.in.size(), enc);
+    CHECK(Bytes(enc, enc + n) == v.out);
+    const int m = ckm::cobs_decode(v.out.data(), v.out.size(), dec, sizeof dec);
+    CHECK(m == static_cast<int>(v.in.size()) && Bytes(dec, dec + m) == v.in);
+  }
+  const uint8_t bad[] = {0x05, 0x11, 0x00};
+  uint8_t dec[16];
+  CHECK(ckm::cobs_decode(bad, sizeof bad, dec, sizeof dec) == -1);  // a zero inside, a block past the end
+}
+
+void test_frames() {
+  uint8_t payload[ckm::kCommandPayload] = {static_cast<uint8_t>(ckm::Command::kHome)};
+  uint8_t frame[ckm::kMaxFrame];
+  const size_t n = ckm::encode_frame(ckm::MsgType::kCommand, 0x1234, payload, 1, frame);
+  CHECK(frame[n - 1] == 0 && std::memchr(frame, 0, n - 1) == nullptr);
+  uint8_t body[16];
+  ckm::cobs_decode(frame, n - 1, body, sizeof body);
+  CHECK(body[0] == 1 && body[1] == 3 && body[2] == 0x34 && body[3] == 0x12);  // little-endian sequence
+  ckm::Message msg;
+  CHECK(ckm::decode_frame(frame, n - 1, &msg) && msg.sequence == 0x1234 && msg.payload[0] == 3);
+  frame[2] ^= 0x01;
+  CHECK(!ckm::decode_frame(frame, n - 1, &msg));  // the CRC catches a flipped bit
+  CHECK(ckm::newer(0x0000, 0xFFFF) && !ckm::newer(0xFFFF, 0x0000) && !ckm::newer(7, 7));
+}
+
+struct Capture final : ckm::FrameSink {
+  std::vector<ckm::Message> messages;
+  void send(const uint8_t* frame, size_t n) override {
+    ckm::Message m;
+    if (ckm::decode_frame(frame, n - 1, &m)) messages.push_back(m);
+  }
+  int count(ckm::MsgType t) const {
+    int k = 0;
+    for (const auto& m : messages) k += m.type == t;
+    return k;
+  }
+};
+
+uint16_t g_sequence = 0;
+
+void command(ckm::Device& d, ckm::Command c, double now, Capture& out, uint16_t seq = 0) {
+  uint8_t p[1] = {static_cast<uint8_t>(c)}, frame[ckm::kMaxFrame];
+  const size_t n = ckm::encode_frame(ckm::MsgType::kCommand, seq ? seq : ++g_sequence, p, 1, frame);
+  d.receive(frame, n, now, out);
+}
+
+void setpoint(ckm::Device& d, const double* sp, bool valve, double now, Capture& out) {
+  uint8_t p[ckm::kSetpointPayload], frame[ckm::kMaxFrame];
+  for (int i = 0; i < ckm::kNumSliders; ++i) ckm::put_f32(p + 4 * i, static_cast<float>(sp[i]));
+  p[ckm::kNumSliders * 4] = valve ? 1 : 0;
+  const size_t n = ckm::encode_frame(ckm::MsgType::kSetpoint, ++g_sequence, p, sizeof p, frame);
+  d.receive(frame, n, now, out);
+}
+
+void test_commands() {
+  ckm::Device d;
+  Capture out;
+  command(d, ckm::Command::kEnable, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 3);  // not homed
+  command(d, ckm::Command::kHome, 0.0, out);
+  command(d, ckm::Command::kEnable, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kAck && d.enabled());
+  command(d, ckm::Command::kEstop, 0.0, out, 500);
+  CHECK(!d.enabled() && (d.faults() & ckm::fault::kEstop));
+  const size_t before = out.messages.size();
+  command(d, ckm::Command::kEstop, 0.0, out, 500);  // a retry with the same sequence: answered again
+  CHECK(out.messages.size() == before + 1 && out.messages.back().sequence == 500);
+  command(d, ckm::Command::kEnable, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 2);  // latched
+  command(d, ckm::Command::kClearFault, 0.0, out);
+  command(d, ckm::Command::kEnable, 0.0, out);
+  CHECK(d.enabled() && d.faults() == 0);
+  uint8_t p[1] = {42}, frame[ckm::kMaxFrame];
+  const size_t n = ckm::encode_frame(ckm::MsgType::kCommand, ++g_sequence, p, 1, frame);
+  d.receive(frame, n, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 1);
+}
+
+void ready(ckm::Device& d, Capture& out) {
+  command(d, ckm::Command::kClearFault, 0.0, out);
+  command(d, ckm::Command::kHome, 0.0, out);
+  command(d, ckm::Command::kEnable, 0.0, out);
+}
+
+void test_setpoint_checks() {
+  ckm::Device d;
+  Capture out;
+  double sp[ckm::kNumSliders] = {};
+  setpoint(d, sp, false, 0.0, out);
+  CHECK(d.applied_sequence() == 0);  // ignored while disabled
+  ready(d, out);
+  sp[2] = 0.05;  // past the 30 mm travel
+  setpoint(d, sp, false, 0.0, out);
+  CHECK((d.faults() & ckm::fault::kOutOfTravel) && d.targets()[2] == 0.0);
+  sp[2] = 0.025;  // a 25 mm jump from where the slider is
+  setpoint(d, sp, false, 0.0, out);
+  CHECK((d.faults() & ckm::fault::kTooFast) && (d.faults() & ckm::fault::kOutOfTravel));  // kept until accepted
+  sp[2] = NAN;
+  setpoint(d, sp, false, 0.0, out);
+  CHECK(d.targets()[2] == 0.0);  // NaN is refused
+  sp[2] = 0.01;
+  setpoint(d, sp, true, 0.0, out);
+  CHECK(d.faults() == 0 && std::fabs(d.targets()[2] - 0.01) < 1e-7);  // both bits clear at an accepted one
+}
+
+void test_motion_watchdog_valve_and_status_rate() {
+  ckm::Device d;
+  Capture out;
+  ready(d, out);
+  double sp[ckm::kNumSliders];
+  for (int i = 0; i < ckm::kNumSliders; ++i) sp[i] = 0.0198 * (i - 4) / 4.0;
+  setpoint(d, sp, true, 0.0, out);
+  const double dt = 0.001;
+  double prev[ckm::kNumSliders] = {}, v_max = 0.0, arrival = -1.0;
+  out.messages.clear();
+  for (int k = 1; k <= 1000; ++k) {
+    const double now = k * dt;
+    if (k % 10 == 0) setpoint(d, sp, true, now, out);  // streamed at 100 Hz, as the PC does
+    d.step(now, dt, out);
+    bool all = true;
+    for (int i = 0; i < ckm::kNumSliders; ++i) {
+      v_max = std::fmax(v_max, std::fabs(d.positions()[i] - prev[i]) / dt);
+      prev[i] = d.positions()[i];
+      all = all && d.positions()[i] == static_cast<double>(static_cast<float>(sp[i]));
+    }
+    if (all && arrival < 0) arrival = now;
+    if (k == 40) CHECK(!d.valve_open());  // the valve switches after its 50 ms delay
+    if (k == 60) CHECK(d.valve_open());
+  }
+  CHECK(v_max <= 0.08 * (1 + 1e-9));
+  const double t_min = 0.0198 / 0.08 + 0.08 / 2.0;  // the trapezoid's time for the longest move
+  CHECK(arrival > t_min - 0.01 && arrival < t_min + 0.05);
+  const int statuses = out.count(ckm::MsgType::kStatus);
+  CHECK(statuses >= 99 && statuses <= 101);  // 100 Hz on a fixed schedule
+  CHECK(d.enabled());
+  d.step(1.3, 0.3, out);  // the PC fell silent at 1.0 s: 300 ms later the watchdog (250 ms) has stopped it
+  CHECK(!d.enabled() && (d.faults() & ckm::fault::kWatchdog));
+  command(d, ckm::Command::kEnable, 1.6, out);
+  CHECK(!d.enabled());  // latched until CLEAR_FAULT
+}
+
+void test_late_ticks_keep_the_status_rate() {
+  ckm::Device d;
+  Capture out;
+  double now = 0.0;
+  for (int k = 0; k < 300; ++k) {  // a loop that ticks every 3 ms: 100 status frames a second still
+    now += 0.003;
+    d.step(now, 0.003, out);
+  }
+  const int statuses = out.count(ckm::MsgType::kStatus);
+  CHECK(statuses >= 89 && statuses <= 91);  // 0.9 s
+}
+
+}  // namespace
+
+int main() {
+  test_crc_and_cobs_vectors();
+  test_frames();
+  test_commands();
+  test_setpoint_checks();
+  test_motion_watchdog_valve_and_status_rate();
+  test_late_ticks_keep_the_status_rate();
+  std::printf("%d passed, %d failed\n", passed, failed);
+  return failed == 0 ? 0 : 1;
+}
