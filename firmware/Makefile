@@ -3,6 +3,7 @@
 #   make -C firmware host    build/ckm-teensy-pc: the core behind a pty, like the Python emulator
 #   make -C firmware cross   compile the core for the Teensy 4.0 (needs Debian's gcc-arm-none-eabi)
 #   make -C firmware size    the core's code size for the M7
+#   make -C firmware teensy-check   teensy/main.cpp compiles against the Teensyduino calls it makes
 # Nothing is installed by these targets; `cross` and `size` say what is missing.
 CXX ?= g++
 CXXFLAGS := -std=c++17 -O2 -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion
@@ -13,7 +14,7 @@ ARM := arm-none-eabi-g++
 ARMFLAGS := -std=c++17 -Os -mcpu=cortex-m7 -mthumb -mfloat-abi=hard -mfpu=fpv5-d16 -ffunction-sections \
 	-fdata-sections -fno-exceptions -fno-rtti -Wall -Wextra -Werror
 
-.PHONY: test host cross size clean
+.PHONY: test host cross size teensy-check clean
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -36,6 +37,9 @@ cross: | $(BUILD)
 
 size: cross
 	arm-none-eabi-size $(BUILD)/protocol.m7.o $(BUILD)/device.m7.o
+
+teensy-check:
+	$(CXX) -std=c++17 -fsyntax-only -Wall -Wextra -Werror -Itests/arduino_api teensy/main.cpp
 
 clean:
 	rm -rf $(BUILD)

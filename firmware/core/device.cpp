@@ -75,11 +75,10 @@ void Device::handle_command(const Message& msg, double /*now*/, FrameSink& sink)
     case Command::kHome:
       for (int i = 0; i < kNumSliders; ++i) positions_[i] = velocities_[i] = targets_[i] = 0.0;
       homed_ = true;
+      ++home_count_;
       break;
     case Command::kEstop:
-      faults_ |= fault::kEstop;
-      enabled_ = false;
-      stop_sliders();
+      emergency_stop();
       break;
     case Command::kClearFault:
       faults_ = 0;
@@ -113,6 +112,12 @@ void Device::handle_setpoint(const Message& msg, double now) {
     valve_switching_ = true;
     valve_switch_at_ = now + config_.valve_delay;
   }
+}
+
+void Device::emergency_stop() {
+  faults_ |= fault::kEstop;
+  enabled_ = false;
+  stop_sliders();
 }
 
 void Device::stop_sliders() {

@@ -42,6 +42,11 @@ class Device {
 
   const double* positions() const { return positions_; }
   const double* targets() const { return targets_; }
+  // Stops every slider where it is, disables and latches ESTOP (what the ESTOP command does); for
+  // device-side safety inputs such as an end stop hit during motion.
+  void emergency_stop();
+  // How many HOME commands have been executed (the Teensy layer zeroes its step counters on a change).
+  uint32_t home_count() const { return home_count_; }
   // A slider's position in motor steps from home (what the Teensy layer drives the step pins to).
   int32_t target_steps(int i) const;
   bool enabled() const { return enabled_; }
@@ -81,6 +86,7 @@ class Device {
   uint16_t status_sequence_ = 0;
   double next_status_ = 0.0;
   uint32_t received_ = 0;
+  uint32_t home_count_ = 0;
 };
 
 // Sequence a is after b, with 16-bit wrap-around.

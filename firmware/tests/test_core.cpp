@@ -134,7 +134,11 @@ void test_commands() {
   CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 2);  // latched
   command(d, ckm::Command::kClearFault, 0.0, out);
   command(d, ckm::Command::kEnable, 0.0, out);
-  CHECK(d.enabled() && d.faults() == 0);
+  CHECK(d.enabled() && d.faults() == 0 && d.home_count() == 1);
+  d.emergency_stop();  // an end stop hit during motion
+  CHECK(!d.enabled() && (d.faults() & ckm::fault::kEstop));
+  command(d, ckm::Command::kClearFault, 0.0, out);
+  command(d, ckm::Command::kEnable, 0.0, out);
   uint8_t p[1] = {42}, frame[ckm::kMaxFrame];
   const size_t n = ckm::encode_frame(ckm::MsgType::kCommand, ++g_sequence, p, 1, frame);
   d.receive(frame, n, 0.0, out);
