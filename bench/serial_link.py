@@ -60,13 +60,10 @@ def measure(link_path: str, seconds: float, commands: int) -> dict:
 
 
 def report(name: str, m: dict, seconds: float, commands: int) -> None:
+    rtt = f"{m['rtt_median']:.3f} ms median, {m['rtt_p99']:.3f} ms p99"
     print(f"== {name}")
-    print(
-        f"command round trip: {m['rtt_median']:.3f} ms median, {m['rtt_p99']:.3f} ms p99 ({commands} commands)"
-    )
-    print(
-        f"100 Hz set-points for {seconds:.0f} s: {m['lost']} of {m['sent']} lost (the device's received count)"
-    )
+    print(f"command round trip: {rtt} ({commands} commands)")
+    print(f"100 Hz set-points for {seconds:.0f} s: {m['lost']} of {m['sent']} lost (the device's own count)")
     print(f"STATUS as received by the PC: {m['status_rate']:.1f} Hz, {m['status_missed']} missed")
 
 
