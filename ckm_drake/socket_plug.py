@@ -147,12 +147,10 @@ def receptacle_parts(params: SocketParams, look: SocketLook, name: str = "recept
         parts.append(
             _box(f"{name}_slot{i}_floor", [x, 0, -face - depth - 0.001], [sw, sh, 0.002], look.slot_rgba)
         )
-        # What the camera sees in the slot: a dark patch just below the face.
-        parts.append(
-            _box(
-                f"{name}_slot{i}_dark", [x, 0, -face - 0.0015], [sw, sh, 0.001], look.slot_rgba, collide=False
-            )
-        )
+        # What the camera sees in the slot: a dark patch inside the face's thickness, in front of the plate
+        # (the slot's walls run on behind it, through the plate, which does not collide).
+        dark = _box(f"{name}_slot{i}_dark", [x, 0, -face + 0.001], [sw, sh, 0.001], look.slot_rgba, False)
+        parts.append(dark)
     return parts
 
 
@@ -160,7 +158,8 @@ def installation_parts(params: SocketParams, look: SocketLook) -> tuple[list[Par
     """The wall plate (or strip housing) and, per receptacle, its parts, all in the installation frame I:
     (plate parts, [receptacle parts, ...]). Each receptacle's face stands 4 mm proud of the plate."""
     size = look.plate_size()
-    plate = [_box("plate", [0, 0, -size[2] / 2 - 0.004], size, look.plate_rgba)]
+    # Visual only: the slots' cavities run through it (a real plate has an opening there).
+    plate = [_box("plate", [0, 0, -size[2] / 2 - 0.004], size, look.plate_rgba, collide=False)]
     receptacles = []
     for k, X_IR in enumerate(look.receptacle_poses()):
         parts = receptacle_parts(params, look, f"receptacle{k}")
