@@ -1,3 +1,5 @@
+import signal
+
 import numpy as np
 import pytest
 from hypothesis import settings
@@ -37,3 +39,21 @@ def central_difference(f, x, h=1e-6):
         e[i] = h
         cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
     return np.stack(cols, -1)
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Runs ``ckm`` in this process (fast): returns (exit status, stdout, stderr); restores the signal
+    handlers that the command line installs."""
+    from diagrams.cli import main
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+
+    def run(*argv):
+        status = main([str(a) for a in argv])
+        out = capsys.readouterr()
+        return status, out.out, out.err
+
+    yield run
+    for s, handler in saved.items():
+        signal.signal(s, handler)

@@ -2,29 +2,11 @@
 the bad value and the allowed range; never a traceback; nothing written, nothing an earlier run left lost."""
 
 import json
-import signal
 
 import pytest
 
-from diagrams.cli import main
-
 SHORT = "{heart_duration: 7.0, first_points: 2, approach_time: 0.2, calibration_settle: 0.2}"
 Q = "0,3,0.17,1.57,2,0.17,1.57,1,0.17"
-
-
-@pytest.fixture
-def run_cli(capsys):
-    """Runs ``ckm`` in this process (fast), restoring the signal handlers it installs."""
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-
-    def run(*argv):
-        status = main([str(a) for a in argv])
-        out = capsys.readouterr()
-        return status, out.out, out.err
-
-    yield run
-    for s, handler in saved.items():
-        signal.signal(s, handler)
 
 
 def robot_yaml(tmp_path, text):

@@ -1,7 +1,6 @@
 """The socket and plug models, the labelled data set and the detector evaluation."""
 
 import json
-import signal
 
 import cv2
 import numpy as np
@@ -19,7 +18,6 @@ from ckm_drake.socket_plug import (
     receptacle_parts,
 )
 from ckm_drake.yolo_stand_in import write_known_boxes_onnx
-from diagrams.cli import main
 from diagrams.dataset import DatasetConfig, boxes_from_labels, build_scene, render, write_dataset
 from diagrams.detector_eval import average_precision, evaluate, iou
 
@@ -141,20 +139,6 @@ def test_evaluation_through_the_runtime_on_known_boxes(tmp_path):
         assert c["precision"] == pytest.approx(0.75) and c["recall"] == pytest.approx(1.0)
         assert c["centre_error_median_px"] == pytest.approx(0.0, abs=0.01)
     assert f["images"] == 4 and f["latency_ms"]["median"] > 0
-
-
-@pytest.fixture
-def run_cli(capsys):
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-
-    def run(*argv):
-        status = main([str(a) for a in argv])
-        out = capsys.readouterr()
-        return status, out.out, out.err
-
-    yield run
-    for s, handler in saved.items():
-        signal.signal(s, handler)
 
 
 @pytest.mark.parametrize(
