@@ -205,9 +205,25 @@ def advance(simulator: Simulator, diagram, end: float, *, tag: str = "", progres
             raise LinkLostError("the Teensy link is lost or a fault is latched: run stopped")
 
 
-def new_meshcat(record: bool) -> Meshcat | None:
-    """A localhost Meshcat for a recording, or None."""
-    return Meshcat(MeshcatParams(host="localhost")) if record else None
+def new_meshcat(record: bool, frame: tuple | None = None, port: int | None = None) -> Meshcat | None:
+    """A localhost Meshcat for a recording (or None), its camera framed on ``frame`` = (lowest, highest)
+    corner of what must be seen [m], the robot's base at the origin."""
+    if not record:
+        return None
+    meshcat = Meshcat(MeshcatParams(host="localhost", port=port))
+    frame_view(meshcat, *(frame or ([-0.15, -0.15, 0.0], [0.15, 0.15, 0.72])))
+    return meshcat
+
+
+def frame_view(meshcat: Meshcat, lowest, highest) -> None:
+    """Points the camera at the middle of the box (lowest, highest) from the front-right and a little above,
+    close enough that the box fills most of the default 75-degree view (Meshcat's own default camera is
+    metres away, where the 0.7 m robot is a few pixels high)."""
+    lowest, highest = np.asarray(lowest, float), np.asarray(highest, float)
+    target = (lowest + highest) / 2
+    size = float(np.max(highest - lowest))
+    direction = np.array([0.55, -0.75, 0.35]) / np.linalg.norm([0.55, -0.75, 0.35])
+    meshcat.SetCameraPose(target + 1.05 * size * direction, target)
 
 
 @contextlib.contextmanager

@@ -5,12 +5,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
+from diagrams.runner import new_meshcat
 from diagrams.stations.sim import add_sim_station
 
 
@@ -18,7 +18,7 @@ def run_show(
     robot: RobotParams, mode: str, duration: float | None, record: str | None, port: int | None = None
 ) -> dict:
     """Serves Meshcat on localhost; returns what was shown. Runs until Ctrl-C unless ``duration`` [s]."""
-    meshcat = Meshcat(MeshcatParams(host="localhost", port=port))
+    meshcat = new_meshcat(True, port=port)
     print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
     builder = DiagramBuilder()
     add_sim_station(builder, robot, PlantParams(mode=mode), meshcat)

@@ -237,7 +237,8 @@ def run_once(
     end = scenario.approach_time + duration
     cam = camera_config(scenario, seed)
     columns = runner.log_columns(_log_inputs(cam))
-    meshcat = runner.new_meshcat(record)
+    top = screen_height(scenario) + scenario.camera_to_screen  # the camera above the screen
+    meshcat = runner.new_meshcat(record, frame=([-0.2, -0.2, 0.0], [0.2, 0.2, top]))
     with runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows):
         diagram, _ = build(
             scenario,
