@@ -155,11 +155,6 @@ def check_positive(option: str, value: float, unit: str = "") -> None:
         raise ValueError(f"{option} {value}; allowed: a finite number > 0{' ' + unit if unit else ''}")
 
 
-def check_int_range(option: str, value: int, lo: int, hi: int) -> None:
-    if not lo <= value <= hi:
-        raise ValueError(f"{option} {value}; allowed: {lo}-{hi}")
-
-
 def existing_file(option: str, path: str | Path) -> Path:
     """An input file that exists and is a regular file."""
     p = Path(path)
