@@ -79,7 +79,7 @@ def test_reference_path_passes_the_points_mid_slot():
 @pytest.mark.parametrize("controller", ["planar_map", "laser_ray"])
 def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     scenario = (
-        "{heart_duration: 7.0, first_points: 6, approach_time: 1.0, calibration_offsets: [-0.01, 0.01],"
+        "{heart_duration: 12.0, first_points: 8, approach_time: 1.0, calibration_offsets: [-0.01, 0.01],"
         f" calibration_settle: 0.6, controller: {controller}}}"
     )
     r = subprocess.run(
@@ -109,10 +109,11 @@ def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     assert "RMSE" in r.stdout and "paper" in r.stdout  # the table, beside the paper's
     payload = json.loads((tmp_path / "figures.json").read_text())
     run = payload["results"]["42"]["runs"][0]
-    assert run["points"] == 6 and run["frames"] >= 25 and run["missed_frames"] == 0
-    # The model's own figures for this short run: 3.6 px (planar map) and 3.1 px (laser ray); a loop
-    # that lags, oscillates or is miscalibrated lands well above 4.5 px.
-    assert run["rmse"] < 4.5
+    assert run["points"] == 8 and run["frames"] >= 60 and run["missed_frames"] == 0
+    # The model's own figures for the first 8 points at the full heart's pace: 4.75 px (planar map) and
+    # 3.87 px (laser ray), as the whole 42-point heart's (4.63, 3.85); a loop that lags, oscillates or is
+    # miscalibrated lands well above 5.5 px.
+    assert run["rmse"] < 5.5
     # The rendered dot's true position is where the detector says (0.14 px RMS) and tracks as well.
     assert run["detection_rmse"] < 0.3 and abs(run["true_rmse"] - run["rmse"]) < 0.3
     # The robot's own slider-based tip estimate misses the simulated tip by millimetres, not by nothing.
@@ -128,7 +129,7 @@ def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     on_heart = col["target_index"] >= 0
     true_dot = np.stack([col["true_x"], col["true_y"]], 1)[on_heart]
     target = np.stack([col["target_x"], col["target_y"]], 1)[on_heart]
-    assert np.isfinite(true_dot).all() and np.linalg.norm(true_dot - target, axis=1).max() < 15.0
+    assert np.isfinite(true_dot).all() and np.linalg.norm(true_dot - target, axis=1).max() < 25.0  # 18 px here
     est = np.stack([col["est_x"], col["est_y"], col["est_z"]], 1)
     tip = np.stack([col["tip_x"], col["tip_y"], col["tip_z"]], 1)
     assert np.abs(tip[:, 2] - 0.67).max() < 0.01 and np.linalg.norm(est - tip, axis=1).max() < 0.02

@@ -117,13 +117,14 @@ def build(
     seed: int,
     image_map: ImageToRobotMap | None,
     points,
+    duration: float | None = None,
     sink=None,
     meshcat: Meshcat | None = None,
     hardware: Hardware | None = None,
 ):
     """Station + detector + controller as a Diagram: with ``image_map`` the closed loop, without it the
-    calibration rig, whose ``arc_command`` input takes the arc parameters to hold. Returns (diagram, camera
-    config)."""
+    calibration rig, whose ``arc_command`` input takes the arc parameters to hold. The reference visits
+    ``points`` in ``duration`` [s] (default: the whole heart's). Returns (diagram, camera config)."""
     builder = DiagramBuilder()
     cam = camera_config(scenario, seed)
     station = builder.AddNamedSystem(
@@ -146,7 +147,9 @@ def build(
     builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
     reference = builder.AddNamedSystem(
         "reference.heart",
-        HeartReference(points, scenario.approach_time, scenario.heart_duration, scenario.reference),
+        HeartReference(
+            points, scenario.approach_time, duration or scenario.heart_duration, scenario.reference
+        ),
     )
     if image_map is None:
         mapper = runner.add_cable_mapper(builder, station, scenario.robot, **_rates(scenario))
@@ -233,7 +236,7 @@ def run_once(
     points = centred_heart(num_points, (intr.cx, intr.cy))
     if scenario.first_points:
         points = points[: scenario.first_points]
-    duration = scenario.heart_duration * len(points) / num_points
+    duration = scenario.heart_duration * len(points) / num_points  # the first points at the full heart's pace
     end = scenario.approach_time + duration
     cam = camera_config(scenario, seed)
     columns = runner.log_columns(_log_inputs(cam))
@@ -245,6 +248,7 @@ def run_once(
             seed=seed,
             image_map=image_map,
             points=points,
+            duration=duration,
             sink=sink,
             meshcat=meshcat,
             hardware=hardware,

@@ -37,7 +37,8 @@ class HeartScenario:
     approach_time: float = 2.0
     """Time at the first point before the heart starts; not counted in the metrics [s]."""
     first_points: int = 0
-    """Track only the first N points (0: all); for short test runs."""
+    """Track only the first N points (0: all), at the whole heart's pace (heart_duration / the point
+    count per point); for short test runs."""
     gain: float = 4.0
     """Servo gain lambda [1/s]."""
     controller: str = "planar_map"
