@@ -129,7 +129,9 @@ def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     on_heart = col["target_index"] >= 0
     true_dot = np.stack([col["true_x"], col["true_y"]], 1)[on_heart]
     target = np.stack([col["target_x"], col["target_y"]], 1)[on_heart]
-    assert np.isfinite(true_dot).all() and np.linalg.norm(true_dot - target, axis=1).max() < 25.0  # 18 px here
+    assert (
+        np.isfinite(true_dot).all() and np.linalg.norm(true_dot - target, axis=1).max() < 25.0
+    )  # 18 px here
     est = np.stack([col["est_x"], col["est_y"], col["est_z"]], 1)
     tip = np.stack([col["tip_x"], col["tip_y"], col["tip_z"]], 1)
     assert np.abs(tip[:, 2] - 0.67).max() < 0.01 and np.linalg.norm(est - tip, axis=1).max() < 0.02
