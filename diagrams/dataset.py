@@ -248,8 +248,13 @@ def draw_views(rng, scene: Scene, config: DatasetConfig):
         host = scene.X_WR[rng.integers(len(scene.X_WR))]
         depth = rng.uniform(0, 0.006)  # fully in, or pulled out by up to 6 mm
         X_WP = host @ RigidTransform(RollPitchYaw(0, 0, rng.normal(0, 0.02)), [0, 0, depth])
-    elif state == "loose":
-        p = target.translation() + rng.uniform([-0.15, -0.15, 0.03], [0.15, 0.15, 0.3])
+    elif state == "loose":  # somewhere in view, between the camera and the wall
+        u, v = rng.uniform([60, 60], [config.width - 60, config.height - 60])
+        depth = rng.uniform(0.35, 0.9) * d
+        ray = np.array([(u - config.width / 2) / config.f, (v - config.height / 2) / config.f, 1.0])
+        p = X_WC @ (depth * ray)
+        if p[2] < 0.03:  # not through the wall
+            p = p + [0, 0, 0.03 - p[2]]
         X_WP = RigidTransform(RollPitchYaw(rng.uniform(-np.pi, np.pi, 3)), p)
     else:
         X_WP = RigidTransform([0, 0, -1.0])  # behind the wall
