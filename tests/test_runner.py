@@ -1,0 +1,84 @@
+"""The shared runner's pieces: parallel runs that stop at the first failure, whole-or-nothing results,
+flushed CSV rows, the frame logger's rows, and the tip estimate's error."""
+
+import json
+import multiprocessing
+import os
+import time
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from diagrams import runner
+
+
+def _work(item):
+    kind, value = item
+    if kind == "fail":
+        time.sleep(value)
+        raise RuntimeError("this run failed")
+    time.sleep(value)
+    return os.getpid()
+
+
+def test_a_failing_worker_stops_the_pool_promptly():
+    work = [("fail", 0.2)] + [("sleep", 30.0)] * 5
+    start = time.monotonic()
+    with pytest.raises(RuntimeError, match="this run failed"):
+        for _ in runner.run_parallel(_work, work, jobs=2):
+            pass
+    assert time.monotonic() - start < 15  # not the 30 s of the other runs
+    deadline = time.monotonic() + 10
+    while multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not multiprocessing.active_children()  # the pool's workers are gone
+
+
+def test_parallel_results_are_all_there():
+    pids = list(runner.run_parallel(_work, [("sleep", 0.01)] * 4, jobs=2))
+    assert len(pids) == 4 and os.getpid() not in pids  # ran in worker processes
+    assert list(runner.run_parallel(_work, [("sleep", 0.0)], jobs=2)) == [os.getpid()]  # one: in process
+
+
+def test_results_are_written_whole(tmp_path):
+    path = tmp_path / "r.json"
+    runner.write_json(path, {"a": 1})
+    runner.write_json(path, {"a": 2, "b": [1, 2]})
+    assert json.loads(path.read_text()) == {"a": 2, "b": [1, 2]}
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary file left
+
+
+def test_csv_rows_reach_the_disk_as_they_are_written(tmp_path):
+    path = tmp_path / "log.csv"
+    with runner.csv_log(path, ["t_s", "x"]) as (sink, rows):
+        sink([0.0, 1.5])
+        sink([0.1, 2.5])
+        assert path.read_text().splitlines() == ["t_s,x", "0.0,1.5", "0.1,2.5"]  # while still open
+    assert rows == [[0.0, 1.5], [0.1, 2.5]]
+
+
+def test_frame_logger_rows_and_the_estimate_error():
+    rows = []
+    inputs = [runner.LogInput("a", ["a0", "a1"]), *runner.ESTIMATE_INPUTS]
+    builder = DiagramBuilder()
+    logger = builder.AddSystem(runner.FrameLogger(inputs, period=0.1, offset=0.0, sink=rows.append))
+    source = builder.AddSystem(ConstantVectorSource([3.0, 4.0]))
+    builder.Connect(source.get_output_port(), logger.GetInputPort("a"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ctx = logger.GetMyContextFromRoot(simulator.get_mutable_context())
+    logger.GetInputPort("X_WT_estimated").FixValue(ctx, RigidTransform([0.1, 0.0, 0.6]))
+    logger.GetInputPort("X_WT_true").FixValue(ctx, RigidTransform([0.1, 0.003, 0.596]))
+    simulator.AdvanceTo(0.35)
+    assert [r[0] for r in rows] == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert rows[0][1:] == pytest.approx([3.0, 4.0, 0.1, 0.0, 0.6, 0.1, 0.003, 0.596])
+    columns = runner.log_columns(inputs)
+    error = runner.estimate_error(np.array(rows), columns)
+    assert error["tip_rms_mm"] == pytest.approx(5.0) and error["tip_max_mm"] == pytest.approx(5.0)
+    unknown = np.array(rows)
+    unknown[:, columns.index("tip_x")] = np.nan  # the hardware has no truth
+    assert runner.estimate_error(unknown, columns) == {"tip_rms_mm": None, "tip_max_mm": None}
