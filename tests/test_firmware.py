@@ -50,3 +50,19 @@ def test_make_firmware_says_what_is_missing_without_installing(tmp_path):
 def test_teensy_layer_compiles_against_the_teensyduino_calls_it_makes():
     result = _make("teensy-check")
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+@pytest.mark.skipif(shutil.which("g++") is None or shutil.which("make") is None, reason="needs g++ and make")
+def test_the_pc_device_refuses_bad_options_in_one_line(tmp_path):
+    from diagrams.firmware import firmware_device
+
+    device = str(firmware_device())
+    for args, message in [
+        (["--link", str(tmp_path / "t"), "--drop", "2"], "--drop 2; allowed: 0 to 1"),
+        (["--link", str(tmp_path / "t"), "--duration", "nan"], "--duration nan; allowed"),
+        (["--drop", "0.1"], "--link PATH is required"),
+        (["--link", str(tmp_path / "t"), "--frobnicate", "1"], "unknown option --frobnicate"),
+        (["--link", "/proc/no/such/dir/link"], "cannot make the pty link"),
+    ]:
+        r = subprocess.run([device, *args], capture_output=True, text=True, timeout=10)
+        assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
