@@ -314,40 +314,42 @@ def write_dataset(config: DatasetConfig, out: Path, progress=None) -> dict:
     textures.mkdir(exist_ok=True)
     stream = {"train": 0, "val": 1, "test": 2}[config.split]
     counts = {"socket": 0, "plug": 0, "images": 0, "plugged": 0, "loose": 0, "absent": 0}
-    k = 0
-    while k < config.images:
-        rng = np.random.default_rng([config.seed, stream, k])
-        look = draw_look(rng, config.split)
-        scene = build_scene(rng, config, look, textures, f"{config.split}_{config.seed}_{k}")
-        context = scene.diagram.CreateDefaultContext()
-        classes = {int(b.index()): 0 for b in scene.receptacle_bodies}
-        classes[int(scene.plug_body.index())] = 1
-        for _ in range(min(config.per_scene, config.images - k)):
-            X_WC, X_WP, X_WD, state = draw_views(rng, scene, config)
-            rgb, label = render(scene, context, X_WC, X_WP, X_WD)
-            rows = boxes_from_labels(label, classes)
-            name = f"{config.split}_{config.seed:04d}_{k:06d}"
-            cv2.imwrite(
-                str(images / f"{name}.jpg"),
-                sensor_effects(rgb, rng)[:, :, ::-1],
-                [cv2.IMWRITE_JPEG_QUALITY, 92],
-            )
-            (labels / f"{name}.txt").write_text(
-                "".join(f"{c} {x:.6f} {y:.6f} {w:.6f} {h:.6f}\n" for c, x, y, w, h in rows)
-            )
-            for c, *_ in rows:
-                counts[CLASSES[c]] += 1
-            counts[state] += 1
-            counts["images"] += 1
-            k += 1
-            if progress:
-                progress(f"{config.split}: {k}/{config.images} images")
-    (out / "data.yaml").write_text(
-        f"path: {out.resolve()}\n"
-        + "".join(f"{s}: images/{s}\n" for s in SPLITS if (out / "images" / s).is_dir())
-        + "names:\n"
-        + "".join(f"  {i}: {n}\n" for i, n in enumerate(CLASSES))
-    )
+    try:
+        k = 0
+        while k < config.images:
+            rng = np.random.default_rng([config.seed, stream, k])
+            look = draw_look(rng, config.split)
+            scene = build_scene(rng, config, look, textures, f"{config.split}_{config.seed}_{k}")
+            context = scene.diagram.CreateDefaultContext()
+            classes = {int(b.index()): 0 for b in scene.receptacle_bodies}
+            classes[int(scene.plug_body.index())] = 1
+            for _ in range(min(config.per_scene, config.images - k)):
+                X_WC, X_WP, X_WD, state = draw_views(rng, scene, config)
+                rgb, label = render(scene, context, X_WC, X_WP, X_WD)
+                rows = boxes_from_labels(label, classes)
+                name = f"{config.split}_{config.seed:04d}_{k:06d}"
+                cv2.imwrite(
+                    str(images / f"{name}.jpg"),
+                    sensor_effects(rgb, rng)[:, :, ::-1],
+                    [cv2.IMWRITE_JPEG_QUALITY, 92],
+                )
+                (labels / f"{name}.txt").write_text(
+                    "".join(f"{c} {x:.6f} {y:.6f} {w:.6f} {h:.6f}\n" for c, x, y, w, h in rows)
+                )
+                for c, *_ in rows:
+                    counts[CLASSES[c]] += 1
+                counts[state] += 1
+                counts["images"] += 1
+                k += 1
+                if progress:
+                    progress(f"{config.split}: {k}/{config.images} images")
+    finally:  # also when interrupted: the images written so far make a usable set
+        (out / "data.yaml").write_text(
+            f"path: {out.resolve()}\n"
+            + "".join(f"{s}: images/{s}\n" for s in SPLITS if (out / "images" / s).is_dir())
+            + "names:\n"
+            + "".join(f"  {i}: {n}\n" for i, n in enumerate(CLASSES))
+        )
     return counts
 
 
