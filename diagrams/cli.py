@@ -384,6 +384,9 @@ def cmd_detector_eval(args) -> None:
 def cmd_train_detector(args) -> None:
     from diagrams import detector_training
 
+    if not (Path(args.data) / "data.yaml").is_file():
+        raise CliError(f"--data {args.data}: no data.yaml (make one with `ckm dataset`)")
+    writable_dir("--out", args.out)
     try:
         import torch  # noqa: F401
         import ultralytics  # noqa: F401
@@ -391,7 +394,9 @@ def cmd_train_detector(args) -> None:
         raise CliError(
             f"training needs the optional extra: pip install -e '.[train]' ({e.name} is missing)"
         ) from e
-    detector_training.main(["--data", args.data, "--out", args.out, "--epochs", str(args.epochs)])
+    status = detector_training.main(["--data", args.data, "--out", args.out, "--epochs", str(args.epochs)])
+    if status:
+        raise CliError(f"training stopped with status {status}")
 
 
 def build_parser() -> argparse.ArgumentParser:

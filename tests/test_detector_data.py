@@ -165,6 +165,7 @@ def test_evaluation_through_the_runtime_on_known_boxes(tmp_path):
             ["train-detector", "--data", "d", "--out", "m", "--epochs", "0"],
             "argument --epochs: 0; allowed: 1-2000",
         ),
+        (["train-detector", "--data", "/nowhere", "--out", "m"], "--data /nowhere: no data.yaml"),
     ],
 )
 def test_detector_commands_refuse_bad_input(run_cli, argv, message, tmp_path, monkeypatch):
