@@ -10,6 +10,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).parent.parent))
+from diagrams import browser  # noqa: E402
+
 ROOT = Path(__file__).parent.parent
 IMAGES = ROOT / "docs" / "images"
 SHORT_HEART = (
@@ -23,16 +26,9 @@ def ckm(*args: str) -> None:
 
 
 def screenshot(html: Path, png: Path, profile: Path) -> None:
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
+    if browser.chromium() is None:
         raise SystemExit("scripts/readme_images.py: needs chromium (Debian: apt-get install chromium)")
-    subprocess.run(
-        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-         "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", "--no-first-run", f"--user-data-dir={profile}", "--window-size=1000,700",
-         "--virtual-time-budget=10000", f"--screenshot={png}", f"file://{html}"],
-        check=True, capture_output=True, timeout=120,
-    )  # fmt: skip
+    browser.screenshot(html, png, profile, size=(1000, 700))
 
 
 def main() -> None:

@@ -2,7 +2,6 @@
 
 Skipped where Chromium is absent (Debian: apt-get install chromium); the test installs nothing."""
 
-import shutil
 import subprocess
 import sys
 
@@ -10,20 +9,15 @@ import cv2
 import numpy as np
 import pytest
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+from diagrams import browser
+
 pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="no chromium here (Debian: apt-get install chromium)"
+    browser.chromium() is None, reason="no chromium here (Debian: apt-get install chromium)"
 )
 
 
 def screenshot(html, png, tmp_path):
-    subprocess.run(
-        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-         "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}",
-         "--window-size=1200,800", "--virtual-time-budget=10000", f"--screenshot={png}", f"file://{html}"],
-        capture_output=True, timeout=120, check=True,
-    )  # fmt: skip
+    browser.screenshot(html, png, tmp_path / "profile")
     return cv2.imread(str(png))[:, :, ::-1]
 
 
