@@ -96,6 +96,13 @@ def _integer(lo: int, hi: int) -> Callable[[str], int]:
     return parse
 
 
+def _input_size(text: str) -> int:
+    value = _integer(64, 1280)(text)
+    if value % 32:
+        raise argparse.ArgumentTypeError(f"{text}; allowed: a multiple of 32 in 64-1280")
+    return value
+
+
 def _params(args):
     from ckm_drake.params import RobotParams, load_robot_params
 
@@ -387,6 +394,12 @@ def cmd_train_detector(args) -> None:
     if not (Path(args.data) / "data.yaml").is_file():
         raise CliError(f"--data {args.data}: no data.yaml (make one with `ckm dataset`)")
     writable_dir("--out", args.out)
+    if args.init is not None:
+        existing_file("--init", args.init)
+        if not args.init.endswith(".pt"):
+            raise CliError(
+                f"--init {args.init}: not a .pt weights file (an earlier run's run/weights/best.pt)"
+            )
     try:
         import torch  # noqa: F401
         import ultralytics  # noqa: F401
@@ -394,7 +407,17 @@ def cmd_train_detector(args) -> None:
         raise CliError(
             f"training needs the optional extra: pip install -e '.[train]' ({e.name} is missing)"
         ) from e
-    status = detector_training.main(["--data", args.data, "--out", args.out, "--epochs", str(args.epochs)])
+    command = [
+        "--data",
+        args.data,
+        "--out",
+        args.out,
+        "--epochs",
+        str(args.epochs),
+        "--imgsz",
+        str(args.imgsz),
+    ]
+    status = detector_training.main(command + (["--init", args.init] if args.init else []))
     if status:
         raise CliError(f"training stopped with status {status}")
 
@@ -516,6 +539,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", required=True, help="the model folder; a rerun resumes from its last epoch")
     p.add_argument("--epochs", type=_integer(1, 2000), default=60)
+    p.add_argument("--imgsz", type=_input_size, default=320, help="network input size, a multiple of 32")
+    p.add_argument("--init", help="fine-tune from an earlier run's MODEL_DIR/run/weights/best.pt")
     p = add("demo", cmd_demo, "the main simulated experiment, results beside the paper's")
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--jobs", type=jobs, default=2, help="heart runs in parallel processes, 1-64 (default 2)")

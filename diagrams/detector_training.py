@@ -3,7 +3,8 @@
 Never imported at run time: the project runs detectors through its own ONNX runtime (``ckm_drake.yolo``).
 This module imports neither pydrake nor the rest of the project, so it also runs from a separate training
 environment: ``python -m diagrams.detector_training --data DIR --out MODEL_DIR``. Training is from scratch
-(a model from its yaml, no weight downloads), offline, on the CPU with 2 threads unless told otherwise;
+(a model from its yaml, no weight downloads) or, with ``--init``, from an earlier run's weights (fine-tuning,
+for example on a user's own labelled images), offline, on the CPU with 2 threads unless told otherwise;
 rerunning with the same MODEL_DIR resumes from the last finished epoch. The result is MODEL_DIR/model.onnx
 and MODEL_DIR/model.json (classes, input size, the data set's seeds and sizes, epochs, SHA-256).
 """
@@ -53,8 +54,21 @@ def data_summary(data: Path) -> dict:
     return summary
 
 
-def train(data: Path, out: Path, *, epochs: int, imgsz: int, model: str, batch: int, threads: int) -> Path:
-    """Trains (or resumes) and exports ONNX; returns MODEL_DIR/model.onnx."""
+def train(
+    data: Path,
+    out: Path,
+    *,
+    epochs: int,
+    imgsz: int,
+    model: str,
+    batch: int,
+    threads: int,
+    init: Path | None = None,
+) -> Path:
+    """Trains (or resumes) and exports ONNX; returns MODEL_DIR/model.onnx.
+
+    With ``init`` (a ``weights/*.pt`` of an earlier run of this module: fine-tuning, still no downloads) the
+    model starts from those weights instead of from its yaml; the metadata names it and its SHA-256."""
     out.mkdir(parents=True, exist_ok=True)
     _offline_settings(out)
     import torch
@@ -66,7 +80,7 @@ def train(data: Path, out: Path, *, epochs: int, imgsz: int, model: str, batch: 
         print(f"resuming from {last}", file=sys.stderr)
         YOLO(str(last)).train(resume=True)
     else:
-        YOLO(model).train(
+        YOLO(str(init) if init else model).train(
             data=str(data / "data.yaml"),
             epochs=epochs,
             imgsz=imgsz,
@@ -76,7 +90,11 @@ def train(data: Path, out: Path, *, epochs: int, imgsz: int, model: str, batch: 
             project=str(out),
             name="run",
             exist_ok=True,
-            pretrained=False,
+            pretrained=bool(init),
+            # Fine-tuning: a short warm-up, and mosaic off only for the last third (ultralytics' defaults,
+            # 3 and 10 epochs, are for long runs from scratch: they would cover all of a 10-epoch fine-tune).
+            warmup_epochs=1.0 if init else 3.0,
+            close_mosaic=max(1, epochs // 3) if init else 10,
             amp=False,
             plots=False,
             seed=0,
@@ -88,14 +106,23 @@ def train(data: Path, out: Path, *, epochs: int, imgsz: int, model: str, batch: 
     )
     onnx = out / "model.onnx"
     shutil.copy(exported, onnx)
-    write_metadata(out, data=data, epochs=epochs, imgsz=imgsz, model=model)
+    write_metadata(out, data=data, epochs=epochs, imgsz=imgsz, model=model, init=init)
     return onnx
 
 
-def write_metadata(out: Path, *, data: Path, epochs: int, imgsz: int, model: str, figures=None) -> Path:
+def write_metadata(
+    out: Path, *, data: Path, epochs: int, imgsz: int, model: str, figures=None, init: Path | None = None
+) -> Path:
     """MODEL_DIR/model.json: what the model is and what it was trained on (figures added by evaluation)."""
     path = out / "model.json"
     meta = json.loads(path.read_text()) if path.exists() else {}
+    if init is not None:
+        earlier = init.parent.parent.parent / "model.json"  # MODEL_DIR/run/weights/X.pt -> MODEL_DIR
+        meta["initialised_from"] = {
+            "weights": init.name,
+            "sha256": sha256(init),
+            "model": json.loads(earlier.read_text()) if earlier.is_file() else None,
+        }
     meta.update(
         {
             "classes": list(CLASSES),
@@ -122,6 +149,9 @@ def main(argv=None) -> int:
     parser.add_argument("--model", default="yolov8n.yaml", help="an ultralytics model yaml (no weights)")
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--init", help="start from an earlier run's MODEL_DIR/run/weights/best.pt (fine-tune)"
+    )
     args = parser.parse_args(argv)
     data = Path(args.data)
     if not (data / "data.yaml").is_file():
@@ -135,6 +165,10 @@ def main(argv=None) -> int:
             "ckm train-detector: error: --epochs 1-2000, --imgsz a multiple of 32 in 64-1280", file=sys.stderr
         )
         return 2
+    init = Path(args.init) if args.init else None
+    if init is not None and not (init.is_file() and init.suffix == ".pt"):
+        print(f"ckm train-detector: error: --init {init}: not a .pt weights file", file=sys.stderr)
+        return 2
     onnx = train(
         data,
         Path(args.out),
@@ -143,6 +177,7 @@ def main(argv=None) -> int:
         model=args.model,
         batch=args.batch,
         threads=args.threads,
+        init=init,
     )
     print(onnx)
     return 0

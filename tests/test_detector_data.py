@@ -166,10 +166,17 @@ def test_evaluation_through_the_runtime_on_known_boxes(tmp_path):
             "argument --epochs: 0; allowed: 1-2000",
         ),
         (["train-detector", "--data", "/nowhere", "--out", "m"], "--data /nowhere: no data.yaml"),
+        (
+            ["train-detector", "--data", "d", "--out", "m", "--imgsz", "100"],
+            "argument --imgsz: 100; allowed: a multiple of 32 in 64-1280",
+        ),
+        (["train-detector", "--data", ".", "--out", "m", "--init", "nowhere.pt"], "--init nowhere.pt"),
+        (["train-detector", "--data", ".", "--out", "m", "--init", "data.yaml"], "not a .pt weights file"),
     ],
 )
 def test_detector_commands_refuse_bad_input(run_cli, argv, message, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "data.yaml").write_text("names: {0: socket, 1: plug}\n")
     status, out, err = run_cli(*argv)
     assert status == 2 and len(err.strip().splitlines()) == 1 and message in err, err
     assert not (tmp_path / "x").exists()
