@@ -1,0 +1,108 @@
+"""The socket and plug geometry mates: blades fit the slots with the set clearance and nothing else, and a
+plug pushed along the socket's axis goes in when aligned and is stopped by the face when it is not."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    ExternallyAppliedSpatialForce,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from ckm_drake.socket_plug import (
+    BLADE_LENGTH,
+    BLADE_THICKNESS,
+    SocketLook,
+    SocketParams,
+    plug_parts,
+    receptacle_parts,
+    register_parts,
+)
+
+
+def socket_and_plug(params: SocketParams, push: float = 0.0, time_step: float = 0.0):
+    """The receptacle fixed at the world origin (frame R = W) and the plug as a free body, pushed along
+    -z (into the socket) by ``push`` [N], no gravity."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder
+    )
+    look = SocketLook()
+    register_parts(plant, plant.world_body(), receptacle_parts(params, look), params)
+    body = plant.AddRigidBody("plug", SpatialInertia.SolidBoxWithMass(params.plug_mass, *params.plug_body))
+    register_parts(plant, body, plug_parts(params, look), params)
+    plant.mutable_gravity_field().set_gravity_vector([0, 0, 0])
+    plant.Finalize()
+    force = ExternallyAppliedSpatialForce()
+    force.body_index = body.index()
+    force.F_Bq_W = SpatialForce(np.zeros(3), [0, 0, -push])
+    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
+    builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+    diagram = builder.Build()
+    return diagram, plant, body
+
+
+def penetrations(params: SocketParams, X_RP: RigidTransform) -> list[str]:
+    diagram, plant, body = socket_and_plug(params)
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyContextFromRoot(context)
+    plant.SetFreeBodyPose(plant_context, body, X_RP)
+    query = plant.get_geometry_query_input_port().Eval(plant_context)
+    inspector = query.inspector()
+    return [
+        f"{inspector.GetName(p.id_A)}|{inspector.GetName(p.id_B)}"
+        for p in query.ComputePointPairPenetration()
+        if p.depth > 1e-6
+    ]
+
+
+def test_fully_in_and_centred_the_blades_touch_nothing():
+    X = RigidTransform([0, 0, 1e-4])
+    assert penetrations(SocketParams(), X) == []
+
+
+@pytest.mark.parametrize("clearance", [0.2e-3, 0.35e-3, 0.5e-3])
+def test_the_slots_leave_exactly_the_clearance_across_the_blades(clearance):
+    params = SocketParams(clearance=clearance)
+    inside = 0.9 * clearance
+    outside = clearance + 0.2e-3
+    assert penetrations(params, RigidTransform([inside, 0, 1e-4])) == []
+    hits = penetrations(params, RigidTransform([outside, 0, 1e-4]))
+    assert hits and all("plug_blade" in h for h in hits), hits  # the blades, against the slots' edges
+    assert any("slot" in h for h in hits), hits
+
+
+def test_a_turned_plug_does_not_fit():
+    # Turned 90 degrees about the axis, the blades lie across the slots.
+    X = RigidTransform(RollPitchYaw(0, 0, np.pi / 2), [0, 0, 1e-4])
+    assert penetrations(SocketParams(), X)
+
+
+def push_in(offset_x: float, seconds: float = 0.6) -> float:
+    """Starts the plug aligned but ``offset_x`` across the blades' thickness, its blade tips 3 mm out of
+    the face, pushes it with 2 N; returns how deep the blades went into the face [m]."""
+    params = SocketParams()
+    diagram, plant, body = socket_and_plug(params, push=2.0, time_step=1e-3)
+    simulator = Simulator(diagram)
+    plant_context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
+    start = BLADE_LENGTH + 3e-3
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform([offset_x, 0, start]))
+    simulator.AdvanceTo(seconds)
+    z = plant.EvalBodyPoseInWorld(plant_context, body).translation()[2]
+    return BLADE_LENGTH - z
+
+
+def test_an_aligned_plug_pushed_along_the_axis_goes_in():
+    assert push_in(0.0) > 0.9 * BLADE_LENGTH
+
+
+def test_a_plug_off_by_more_than_the_slot_is_stopped_by_the_face():
+    # 2.5 mm across: the blade tip lands on the face beside its slot (slot 2.2 mm wide).
+    assert push_in(BLADE_THICKNESS + 1.0e-3) < 1e-3  # (the point contact's compliance: about 0.5 mm)
