@@ -81,8 +81,15 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
         "noise_std": (0.0, 100.0, "levels"),
         "near": (1e-3, 1.0, "m"),
         "far": (0.01, 100.0, "m"),
+        "depth_min_range": (0.0, 1.0, "m"),
+        "depth_max_range": (0.1, 20.0, "m"),
     }
     check_fields(c, prefix, ranges=ranges)
+    if not c.depth_min_range < c.depth_max_range:
+        raise ValueError(
+            f"{prefix}depth_min_range = {c.depth_min_range}, depth_max_range = {c.depth_max_range}; "
+            "allowed: depth_min_range < depth_max_range"
+        )
     if not (0 <= c.cx <= c.width and 0 <= c.cy <= c.height):
         raise ValueError(f"{prefix}cx, cy = {c.cx}, {c.cy}; allowed: inside the {c.width} x {c.height} image")
     if not c.near < c.far:

@@ -22,6 +22,7 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from ckm_drake.servo import CameraIntrinsics
 from systems.camera_sampler import CameraSampler
+from systems.d435i_depth import D435iDepth
 from systems.image_noise import ImageNoise
 
 RENDERER = "ckm_vtk"
@@ -50,6 +51,12 @@ class SimCameraConfig:
     """Roll, pitch, yaw of the camera in its parent frame [deg]."""
     near: float = 0.02
     far: float = 5.0
+    depth: bool = False
+    """Also give the D435i's depth stream, aligned with colour (``systems/d435i_depth.py``)."""
+    depth_min_range: float = 0.28
+    """No depth closer than this [m]: the D435i's Min-Z at its full 1280 x 720 depth resolution (Intel quotes
+    about 0.28 m; lower resolutions reach closer, about 0.17 m at 848 x 480)."""
+    depth_max_range: float = 3.0
 
     def intrinsics(self) -> CameraIntrinsics:
         """The intrinsics in the detectors' convention (OpenCV's: pixel (0, 0) is centred at (0, 0))."""
@@ -62,7 +69,8 @@ class SimCameraConfig:
 def add_sim_camera(
     builder: DiagramBuilder, plant, scene_graph, config: SimCameraConfig, name: str = "camera0"
 ):
-    """Adds the camera (and a VTK renderer if the scene graph has none); returns (rgb port, time port)."""
+    """Adds the camera (and a VTK renderer if the scene graph has none); returns (rgb port, time port), and
+    with ``config.depth`` the depth port as a third."""
     if not config.fps > 0:
         raise ValueError(f"SimCameraConfig.fps = {config.fps}; allowed: > 0")
     config.intrinsics()  # validates the intrinsics
@@ -91,4 +99,17 @@ def add_sim_camera(
         builder.Connect(rgb, noise.GetInputPort("rgb_image"))
         builder.Connect(stamp, noise.GetInputPort("image_time"))
         rgb = noise.GetOutputPort("rgb_image")
-    return rgb, stamp
+    if not config.depth:
+        return rgb, stamp
+    depth = builder.AddNamedSystem(
+        f"{name}.depth",
+        D435iDepth(
+            1.0 / config.fps,
+            config.fx,
+            min_range=config.depth_min_range,
+            max_range=config.depth_max_range,
+            seed=config.seed,
+        ),
+    )
+    builder.Connect(sensor.depth_image_32F_output_port(), depth.GetInputPort("depth_image"))
+    return rgb, stamp, depth.GetOutputPort("depth_image")

@@ -5,7 +5,7 @@ import time
 import cv2
 import numpy as np
 import pytest
-from pydrake.geometry import Cylinder
+from pydrake.geometry import Box, Cylinder
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
@@ -323,3 +323,50 @@ def test_eye_in_hand_camera_rides_on_the_tip():
     # and the tip is where the jointed model puts it, close to constant curvature
     cc = forward_kinematics(RobotParams(), u, Coordinates.BENDING)[:3, 3]
     assert np.linalg.norm(X_WT.translation() - cc) < 0.01
+
+
+def test_the_d435i_depth_reads_a_wall_with_a_stereo_cameras_noise_and_range():
+    from systems.d435i_depth import D435iDepth
+
+    depth, unquantised = D435iDepth(1 / 30, 615.0, seed=3), D435iDepth(1 / 30, 615.0, seed=3, step=0)
+    for z in (0.3, 0.5, 1.0):
+        sigma = z * z * 0.08 / (615.0 * 0.05)  # Z^2 * subpixel / (f * baseline)
+        reading = unquantised.sensor_depth(np.full((200, 300), z), time=0.1)
+        assert abs(reading.mean() - z) < 5 * sigma / np.sqrt(reading.size)
+        assert reading.std() == pytest.approx(sigma, rel=0.05)
+        reading = depth.sensor_depth(np.full((200, 300), z), time=0.1)
+        assert np.allclose(reading / 1e-3, np.round(reading / 1e-3), atol=1e-3)  # z16 millimetres
+        assert abs(reading.mean() - z) < 1e-4
+    near_far = depth.sensor_depth(np.array([0.1, 0.279, 0.281, 2.9, 3.1, np.inf]), time=0.0)
+    assert near_far[[0, 1, 4, 5]].tolist() == [0, 0, 0, 0] and (near_far[[2, 3]] > 0).all()
+    again = depth.sensor_depth(np.full((4, 4), 0.5), time=0.1)
+    assert np.array_equal(again, depth.sensor_depth(np.full((4, 4), 0.5), time=0.1))
+    assert not np.array_equal(again, depth.sensor_depth(np.full((4, 4), 0.5), time=0.2))
+
+
+def test_the_depth_stream_is_aligned_with_the_colour_stream():
+    """A box's edge lies on the same pixel column in both images, and its depth is the true distance."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    plant.RegisterVisualGeometry(
+        plant.world_body(), RigidTransform([0.05, 0, 0.5]), Box(0.1, 0.4, 0.01), "wall", [0.9, 0.9, 0.9, 1]
+    )
+    plant.Finalize()
+    config = SimCameraConfig(depth=True, depth_min_range=0.2)
+    rgb, _, depth = add_sim_camera(builder, plant, scene_graph, config)
+    builder.ExportOutput(rgb, "rgb")
+    builder.ExportOutput(depth, "depth")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.01)
+    context = simulator.get_context()
+    colour = diagram.GetOutputPort("rgb").Eval(context).data[:, :, :3].astype(int)
+    z = diagram.GetOutputPort("depth").Eval(context).data[:, :, 0]
+    row = config.height // 2
+    lit = np.abs(colour[row] - colour[0, 0]).sum(1) > 30  # not the background
+    has_depth = z[row] > 0
+    assert lit.sum() > 50 and np.array_equal(lit, has_depth)
+    face = 0.5 - 0.005
+    assert np.median(z[row][has_depth]) == pytest.approx(face, abs=2e-3)
+    # The left edge at x = 0: the principal point's column.
+    assert abs(np.argmax(has_depth) - config.intrinsics().cx) <= 1

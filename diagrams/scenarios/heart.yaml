@@ -82,6 +82,9 @@ camera:
   rpy_deg: [180.0, 0.0, 0.0]
   near: 0.02
   far: 5.0
+  depth: false
+  depth_min_range: 0.28
+  depth_max_range: 3.0
 laser_to_screen: 0.15
 camera_to_screen: 0.23
 heart_duration: 12.0

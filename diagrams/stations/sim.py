@@ -7,7 +7,8 @@ The station exports what the hardware can measure, under the hardware station's 
   6 bending coordinates [1/m] (kinematic mode, for drawing);
 - outputs ``robot.slider_status`` (9 [m]: the slider joints' positions), ``robot.estimated_bending``
   (6 [1/m]) and ``robot.X_WT`` (tip pose), both from the sliders by the same ``SliderStateEstimator`` as on
-  the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time``.
+  the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time`` (and
+  ``camera0.depth_image`` when the camera has depth).
 
 The plant's truth is exported only under ``truth.*`` (``truth.plant_state``, ``truth.X_WT``,
 ``truth.bending``, and what the experiment's scene adds, such as ``truth.p_WS``): for metrics and for the
@@ -85,9 +86,11 @@ def add_sim_station(
     if scene is not None:
         scene(builder, ckm)
     if camera is not None:
-        rgb, stamp = add_sim_camera(builder, plant, scene_graph, camera, "camera0")
+        rgb, stamp, *depth = add_sim_camera(builder, plant, scene_graph, camera, "camera0")
         builder.ExportOutput(rgb, "camera0.rgb_image")
         builder.ExportOutput(stamp, "camera0.image_time")
+        if depth:
+            builder.ExportOutput(depth[0], "camera0.depth_image")
     if meshcat is not None:
         params = MeshcatVisualizerParams(role=Role.kIllustration)
         if meshcat_publish_period:
