@@ -146,8 +146,13 @@ def _add_visual(plant, body, X_BG, shape, name, color) -> None:
     plant.RegisterVisualGeometry(body, X_BG, shape, name, color)
 
 
-def add_ckm_plant(builder: DiagramBuilder, robot: RobotParams, params: PlantParams | None = None) -> CkmPlant:
+def add_ckm_plant(
+    builder: DiagramBuilder, robot: RobotParams, params: PlantParams | None = None, before_finalize=None
+) -> CkmPlant:
     """Adds the robot's plant and a SceneGraph to ``builder``; returns the finalized plant and its indices.
+
+    ``before_finalize(plant)``, if given, adds an experiment's bodies and constraints (a free plug, a weld
+    to the tip) once the robot's bodies exist and before the plant is finalized.
 
     In kinematic mode the plant is not added to the diagram (it has no dynamics to run): its geometry is
     driven from joint positions by a ``MultibodyPositionToGeometryPose`` (see ``systems/``).
@@ -173,6 +178,8 @@ def add_ckm_plant(builder: DiagramBuilder, robot: RobotParams, params: PlantPara
         slider_joints = _add_sliders(plant, robot, params)
         stretch = params.pretension / params.cable_stiffness
         tendon_ids = _add_cables(plant, robot, params, bending_joints, slider_joints, stretch)
+    if before_finalize is not None:
+        before_finalize(plant)
     plant.Finalize()
     return CkmPlant(plant, scene_graph, robot, params, bending_joints, slider_joints, tendon_ids, stretch)
 

@@ -83,6 +83,7 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
         "far": (0.01, 100.0, "m"),
         "depth_min_range": (0.0, 1.0, "m"),
         "depth_max_range": (0.1, 20.0, "m"),
+        "depth_fx": (0.0, 1e4, "px (0: fx)"),
     }
     check_fields(c, prefix, ranges=ranges)
     if not c.depth_min_range < c.depth_max_range:

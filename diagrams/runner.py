@@ -187,14 +187,20 @@ def make_simulator(diagram, on_hardware: bool) -> Simulator:
     return simulator
 
 
-def advance(simulator: Simulator, diagram, end: float, *, tag: str = "", progress=None) -> None:
+def advance(
+    simulator: Simulator, diagram, end: float, *, tag: str = "", progress=None, chunk=None, after_chunk=None
+) -> None:
     """Runs to ``end`` [s]; with a station that exports ``hardware.link_ok``, in short steps that stop the
-    run (:class:`LinkLostError`) when the link or a fault drops."""
+    run (:class:`LinkLostError`) when the link or a fault drops. ``after_chunk(context)``, if given, runs
+    after every ``chunk`` [s] (what must change between steps, such as a constraint's activity) and ends the
+    run early by returning True."""
     ctx = simulator.get_mutable_context()
     watch_link = diagram.HasOutputPort("hardware.link_ok")
-    chunk = 0.1 if watch_link else 0.5
+    chunk = chunk or (0.1 if watch_link else 0.5)
     while ctx.get_time() < end - 1e-9:
         simulator.AdvanceTo(min(end, ctx.get_time() + chunk))
+        if after_chunk is not None and after_chunk(ctx):
+            return
         if progress:
             progress(f"{tag}: {ctx.get_time():5.1f} / {end:.1f} s")
         if (

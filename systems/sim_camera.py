@@ -57,6 +57,9 @@ class SimCameraConfig:
     """No depth closer than this [m]: the D435i's Min-Z at its full 1280 x 720 depth resolution (Intel quotes
     about 0.28 m; lower resolutions reach closer, about 0.17 m at 848 x 480)."""
     depth_max_range: float = 3.0
+    depth_fx: float = 0.0
+    """Focal length of the depth stream before alignment [px], which sets its noise (0: the colour
+    stream's fx); a D435i's depth at 848 x 480 has about 420, at 424 x 240 about 220."""
 
     def intrinsics(self) -> CameraIntrinsics:
         """The intrinsics in the detectors' convention (OpenCV's: pixel (0, 0) is centred at (0, 0))."""
@@ -105,7 +108,7 @@ def add_sim_camera(
         f"{name}.depth",
         D435iDepth(
             1.0 / config.fps,
-            config.fx,
+            config.depth_fx or config.fx,
             min_range=config.depth_min_range,
             max_range=config.depth_max_range,
             seed=config.seed,

@@ -73,9 +73,18 @@ class YoloDetector(LeafSystem):
     ``target_class`` (not valid when there is none). ``mode="sync"`` runs the network in the update event
     (deterministic, for simulation); ``mode="thread"`` hands the newest image to a worker thread and
     publishes its newest finished result, so a slow network never stalls the diagram on the hardware clock.
+    ``offset`` [s] after the camera's frame instants, the update sees that frame (at 0, the one before).
     """
 
-    def __init__(self, model: YoloModel, target_class: str, *, period: float = 0.1, mode: str = "sync"):
+    def __init__(
+        self,
+        model: YoloModel,
+        target_class: str,
+        *,
+        period: float = 0.1,
+        mode: str = "sync",
+        offset: float = 0.0,
+    ):
         super().__init__()
         model.class_id(target_class)  # raises for an unknown class name
         if mode not in ("sync", "thread"):
@@ -86,7 +95,7 @@ class YoloDetector(LeafSystem):
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareVectorInputPort("image_time", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(DetectionResult()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("detections", self._state)
         self.DeclareAbstractOutputPort(
             "features",

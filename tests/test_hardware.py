@@ -436,8 +436,17 @@ def test_stations_export_the_same_ports(emulator, tmp_path):
             names |= {d.get_output_port(i).get_name() for i in range(d.num_output_ports())}
             return {n for n in names if not n.startswith(prefix_exclude)}
 
-        assert ports(sim, "truth.") == ports(hw, "hardware.")
+        # The heart's scene has no gripper; the plug's has, and then the two stations match exactly.
+        assert ports(sim, "truth.") == ports(hw, "hardware.") - {"gripper.valve"}
         assert {"robot.slider_command", "robot.slider_status", "camera0.rgb_image"} <= ports(sim, "truth.")
+        from ckm_drake.socket_plug import SocketLook, SocketParams
+        from diagrams.experiments.plug.scenario import PlugScenario
+        from diagrams.experiments.plug.scene import PlugScene
+
+        s = PlugScenario()
+        scene = PlugScene(s.socket, s.gripper, s.X_WR(), SocketLook(), retention_force=3.0)
+        plug_sim, _ = make_sim_station(s.robot, s.plant, camera=SimCameraConfig(), scene=scene)
+        assert ports(plug_sim, "truth.") == ports(hw, "hardware.")
 
 
 def _video(tmp_path):

@@ -85,6 +85,7 @@ camera:
   depth: false
   depth_min_range: 0.28
   depth_max_range: 3.0
+  depth_fx: 0.0
 laser_to_screen: 0.15
 camera_to_screen: 0.23
 heart_duration: 12.0

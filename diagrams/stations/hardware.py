@@ -1,7 +1,8 @@
 """The hardware station: the Teensy link and a real camera behind the simulated station's port names.
 
 Ports (the same as ``diagrams/stations/sim.py``'s; a test compares them): input ``robot.slider_command``
-(9 set-points [m]); outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
+(9 set-points [m]) and ``gripper.valve`` (1: the air valve on, the jaws close; on the set-point frame);
+outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
 (6 [1/m], from the sliders by the inverse cable map), ``robot.X_WT`` (its tip pose), and
 ``camera0.rgb_image`` / ``camera0.image_time``. Hardware-only health signals are exported under
 ``hardware.*`` (``hardware.link_ok``, ``hardware.faults``), as the simulation's ground truth is under
@@ -34,6 +35,7 @@ def make_hardware_station(
     estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
     builder.Connect(source.GetOutputPort("slider_status"), estimator.GetInputPort("slider_status"))
     builder.ExportInput(sink.GetInputPort("slider_setpoints"), "robot.slider_command")
+    builder.ExportInput(sink.GetInputPort("valve"), "gripper.valve")  # 1: air on, the jaws close
     builder.ExportOutput(source.GetOutputPort("slider_status"), "robot.slider_status")
     builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
     builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")

@@ -33,7 +33,8 @@ from systems.slider_actuation import SliderActuation
 from systems.slider_state_estimator import SliderStateEstimator
 
 Scene = Callable[[DiagramBuilder, CkmPlant], None]
-"""Adds an experiment's objects (and their ``truth.*`` outputs) to the station being built."""
+"""Adds an experiment's objects (and their ``truth.*`` outputs) to the station being built. A scene with
+an ``add_bodies(plant)`` method also adds bodies and constraints before the plant is finalized."""
 
 
 def add_sim_station(
@@ -49,7 +50,7 @@ def add_sim_station(
     """Adds the simulated robot (and, if given, the experiment's scene and a camera) to ``builder`` and
     exports the station's ports."""
     robot = robot or RobotParams()
-    ckm = add_ckm_plant(builder, robot, plant_params)
+    ckm = add_ckm_plant(builder, robot, plant_params, getattr(scene, "add_bodies", None))
     plant: MultibodyPlant = ckm.plant
     scene_graph = ckm.scene_graph
     reader = builder.AddNamedSystem("robot.state_reader", CkmStateReader(ckm))

@@ -1,0 +1,190 @@
+"""The eye-in-hand task's phases and servo law (paper section 3.4), as a pure step function.
+
+Phases: settle (the robot reaches its start), detect (hold still, find the target, measure the wall's normal
+from the depth image), align (IBVS on the tracking point with Z, eq. 28-30 for a point with its depth,
+turning the gripper's axis onto the wall's normal and, plug-in, the blades onto the slots), stroke (along
+the socket's axis, open loop: the camera is too close to see), grip (the valve closes, unplug, or opens,
+plug-in), retreat (back along the axis), done. A missing detection holds still; one missing longer than
+``lost_timeout`` ends the trial, as does any phase longer than ``phase_timeout``.
+
+Everything here is what the robot can know: the camera's measurement and the tip pose estimated from the
+sliders. The twist is the camera's, in the camera frame; eq. 32-34 carry it to the base.
+"""
+
+import dataclasses
+import enum
+
+import numpy as np
+
+from ckm_drake.servo import CameraIntrinsics
+from ckm_drake.target_measurement import TargetMeasurement
+
+
+class Phase(enum.IntEnum):
+    SETTLE = 0
+    DETECT = 1
+    ALIGN = 2
+    STROKE = 3
+    GRIP = 4
+    RETREAT = 5
+    DONE = 6
+    FAILED = 7
+
+
+@dataclasses.dataclass(frozen=True)
+class PlugTaskConfig:
+    task: str
+    """'unplug' or 'plugin'."""
+    intrinsics: CameraIntrinsics
+    X_CG: np.ndarray
+    """The gripper frame in the camera frame (4 x 4; both mounts are tool data)."""
+    target_offset: float
+    """Where the tracking point is ahead of the gripper (along its +z) at the final pose [m]: the plug's back
+    face (unplug, negative) or the socket's face (plug-in)."""
+    R_GR: np.ndarray
+    """The receptacle's orientation in the gripper frame when the blades are aligned (plug-in's roll)."""
+    standoff: float
+    stroke: float
+    """Length of the final stroke [m]."""
+    retreat: float
+    stroke_speed: float
+    align_tolerance_px: float
+    align_frames: int
+    gain: float
+    angular_gain: float
+    max_speed: float
+    settle: float
+    grip_wait: float
+    phase_timeout: float
+    lost_timeout: float
+    detect_frames: int = 5
+    align_tolerance_z: float = 2e-3
+    align_tolerance_angle: float = np.radians(1.0)
+    frame_age: float = 0.1
+    """A measurement older than this is not used [s]."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskState:
+    phase: Phase = Phase.SETTLE
+    since: float = 0.0
+    """When the phase began [s]."""
+    valve: float = 0.0
+    normal_W: tuple = ()  # noqa: N815 - monogram notation
+    """The wall's normal in W (towards the robot), averaged over the frames that had one."""
+    normals: int = 0
+    good_frames: int = 0
+    last_seen: float = -np.inf
+    reason: str = ""
+    error: tuple = (np.nan, np.nan, np.nan)
+    """The feature error [du px, dv px, dZ m] of the last measurement used."""
+
+
+def initial_state(config: PlugTaskConfig) -> TaskState:
+    return TaskState(valve=1.0 if config.task == "plugin" else 0.0)
+
+
+def desired_features(config: PlugTaskConfig, standoff: float) -> tuple[np.ndarray, float]:
+    """The tracking point's goal pixel and depth with the gripper ``standoff`` before its final pose."""
+    p_G = np.array([0.0, 0.0, config.target_offset + standoff, 1.0])
+    p_C = (config.X_CG @ p_G)[:3]
+    return config.intrinsics.project(p_C), float(p_C[2])
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi / 2) % np.pi - np.pi / 2)  # the slots' line has no direction: modulo pi
+
+
+def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, normal_W: np.ndarray):
+    """The camera twist [v; omega] (camera frame) of the align phase and its errors (du, dv, dZ, axis
+    angle, roll)."""
+    intr = config.intrinsics
+    s_goal, z_goal = desired_features(config, config.standoff)
+    a = config.X_CG[:3, 2]  # the gripper's axis in the camera frame
+    goal = R_WC.T @ -normal_W  # into the wall
+    omega = config.angular_gain * np.cross(a, goal)
+    axis_error = float(np.arctan2(np.linalg.norm(np.cross(a, goal)), a @ goal))
+    roll_error = 0.0
+    if config.task == "plugin" and np.isfinite(m.roll):
+        x_R = config.X_CG[:3, :3] @ config.R_GR[:, 0]
+        roll_error = _wrap(m.roll - np.arctan2(x_R[1], x_R[0]))
+        omega = omega + config.angular_gain * roll_error * a
+    x, y = (m.pixel[0] - intr.cx) / intr.fx, (m.pixel[1] - intr.cy) / intr.fy
+    xs, ys = (s_goal[0] - intr.cx) / intr.fx, (s_goal[1] - intr.cy) / intr.fy
+    Z, lam = m.depth, config.gain
+    xd, yd, zd = -lam * (x - xs), -lam * (y - ys), -lam * (Z - z_goal)
+    wx, wy, wz = omega
+    vz = -zd - y * Z * wx + x * Z * wy
+    vx = Z * (x * vz / Z + x * y * wx - (1 + x * x) * wy + y * wz - xd)
+    vy = Z * (y * vz / Z + (1 + y * y) * wx - x * y * wy - x * wz - yd)
+    v = np.array([vx, vy, vz])
+    speed = np.linalg.norm(v)
+    if speed > config.max_speed:
+        v *= config.max_speed / speed
+    errors = (m.pixel[0] - s_goal[0], m.pixel[1] - s_goal[1], Z - z_goal, axis_error, roll_error)
+    return np.concatenate([v, omega]), errors
+
+
+def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasurement, X_WC: np.ndarray):
+    """One servo period: returns (the new state, the camera twist [v; omega] in the camera frame)."""
+    still = np.zeros(6)
+    elapsed = t - state.since
+    fresh = m.valid and t - m.time <= config.frame_age
+    seen = m.time if fresh else state.last_seen
+    R_WC = X_WC[:3, :3]
+
+    def go(phase: Phase, **changes) -> TaskState:
+        return dataclasses.replace(state, phase=phase, since=t, good_frames=0, last_seen=seen, **changes)
+
+    if state.phase in (Phase.DONE, Phase.FAILED):
+        return state, still
+    if state.phase is not Phase.SETTLE and elapsed > config.phase_timeout:
+        return go(Phase.FAILED, reason=f"timeout ({state.phase.name.lower()})"), still
+    searching = state.phase in (Phase.DETECT, Phase.ALIGN)
+    if searching and t - max(seen, state.since) > config.lost_timeout:
+        return go(Phase.FAILED, reason="lost detection"), still
+    state = dataclasses.replace(state, last_seen=seen)
+    if state.phase is Phase.SETTLE:
+        return (go(Phase.DETECT) if t >= config.settle else state), still
+    if state.phase is Phase.DETECT:
+        if fresh and np.all(np.isfinite(m.normal)):
+            n = R_WC @ m.normal
+            total = (np.array(state.normal_W) * state.normals if state.normals else 0) + n
+            state = dataclasses.replace(
+                state, normal_W=tuple(total / (state.normals + 1)), normals=state.normals + 1
+            )
+            if state.normals >= config.detect_frames:
+                n = np.array(state.normal_W)
+                return go(Phase.ALIGN, normal_W=tuple(n / np.linalg.norm(n))), still
+        return state, still
+    if state.phase is Phase.ALIGN:
+        if not fresh:
+            return dataclasses.replace(state, good_frames=0), still  # hold still until it is seen again
+        normal = np.array(state.normal_W)
+        if np.all(np.isfinite(m.normal)):  # still far enough for depth: refine the wall's normal
+            normal = 0.8 * normal + 0.2 * (R_WC @ m.normal)
+            normal /= np.linalg.norm(normal)
+        twist, e = align_twist(config, m, R_WC, normal)
+        ok = (
+            np.hypot(e[0], e[1]) < config.align_tolerance_px
+            and abs(e[2]) < config.align_tolerance_z
+            and e[3] < config.align_tolerance_angle
+            and abs(e[4]) < config.align_tolerance_angle
+        )
+        good = state.good_frames + 1 if ok else 0
+        state = dataclasses.replace(state, normal_W=tuple(normal), good_frames=good, error=tuple(e[:3]))
+        if good >= config.align_frames:
+            return go(Phase.STROKE), still
+        return state, twist
+    axis_C = R_WC.T @ -np.array(state.normal_W)  # into the wall
+    if state.phase is Phase.STROKE:
+        if elapsed >= config.stroke / config.stroke_speed:
+            return go(Phase.GRIP, valve=1.0 - state.valve), still
+        return state, np.concatenate([config.stroke_speed * axis_C, np.zeros(3)])
+    if state.phase is Phase.GRIP:
+        return (go(Phase.RETREAT) if elapsed >= config.grip_wait else state), still
+    # RETREAT
+    speed = 2 * config.stroke_speed
+    if elapsed >= config.retreat / speed:
+        return go(Phase.DONE), still
+    return state, np.concatenate([-speed * axis_C, np.zeros(3)])

@@ -1,0 +1,98 @@
+"""What the eye-in-hand servo measures of its target in one frame: the tracking point [px], its depth [m],
+the receptacle's roll in the image and the wall's normal, from the YOLO box, the colour image and the
+aligned depth image.
+
+The depth comes from the depth image where it has enough valid pixels in the box; closer than the D435i's
+minimum range it has none, and the size of a known feature gives it instead: the slots' 12.7 mm spacing
+(socket) or the plug body's width (plug). The normal is a plane fitted to the depth in a ring around the
+box (the wall plate), so it exists only beyond the minimum range.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from ckm_drake.servo import CameraIntrinsics
+from ckm_drake.socket_plug import BLADE_SPACING
+from ckm_drake.tracking_point import find_slots
+
+
+@dataclasses.dataclass(frozen=True)
+class TargetMeasurement:
+    valid: bool = False
+    time: float = -np.inf
+    """When the image was taken [s]."""
+    pixel: np.ndarray = dataclasses.field(default_factory=lambda: np.full(2, np.nan))
+    depth: float = np.nan
+    """Z of the tracking point in the camera frame [m]."""
+    depth_source: str = ""
+    """'depth' (the depth image), 'slots' (the slots' spacing) or 'box' (the plug's width)."""
+    roll: float = np.nan
+    """The slots' line against the image's x axis [rad] (NaN when the slots are not seen)."""
+    normal: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
+    """The wall's unit normal in the camera frame, towards the camera (NaN without depth)."""
+    box: np.ndarray = dataclasses.field(default_factory=lambda: np.full(4, np.nan))
+    score: float = 0.0
+
+
+def _grow(box, factor: float, width: int, height: int) -> tuple[int, int, int, int]:
+    x0, y0, x1, y1 = box
+    mx, my = factor * (x1 - x0), factor * (y1 - y0)
+    return (int(max(0, x0 - mx)), int(max(0, y0 - my)), int(min(width, x1 + mx)), int(min(height, y1 + my)))
+
+
+def box_depth(depth: np.ndarray, box, min_pixels: int = 30) -> float:
+    """Median valid depth inside the box's middle half [m], NaN with fewer than ``min_pixels``."""
+    x0, y0, x1, y1 = box
+    cx, cy, hw, hh = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 4, (y1 - y0) / 4
+    patch = depth[int(max(0, cy - hh)) : int(cy + hh) + 1, int(max(0, cx - hw)) : int(cx + hw) + 1]
+    values = patch[patch > 0]
+    return float(np.median(values)) if values.size >= min_pixels else np.nan
+
+
+def wall_normal(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200) -> np.ndarray:
+    """Unit normal (towards the camera) of a plane fitted to the valid depth in a ring around ``box`` (the
+    box grown by 60 %, the box itself left out), NaN with fewer than ``min_points``."""
+    h, w = depth.shape
+    X0, Y0, X1, Y1 = _grow(box, 0.6, w, h)
+    x0, y0, x1, y1 = _grow(box, 0.05, w, h)
+    v, u = np.mgrid[Y0:Y1, X0:X1]
+    z = depth[Y0:Y1, X0:X1]
+    ring = (z > 0) & ~((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
+    if ring.sum() < min_points:
+        return np.full(3, np.nan)
+    z = z[ring].astype(float)
+    points = np.stack(
+        [(u[ring] - intrinsics.cx) / intrinsics.fx * z, (v[ring] - intrinsics.cy) / intrinsics.fy * z, z], 1
+    )
+    centred = points - np.median(points, 0)
+    for _ in range(2):  # a least-squares plane, then again without the points far off it (the plug's edge)
+        normal = np.linalg.svd(centred, full_matrices=False)[2][2]
+        keep = np.abs(centred @ normal) < 3 * np.std(centred @ normal) + 1e-4
+        centred = centred[keep] - centred[keep].mean(0)
+    normal = np.linalg.svd(centred, full_matrices=False)[2][2]
+    return -normal if normal[2] > 0 else normal
+
+
+def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: float, target: str,
+                   plug_width: float) -> TargetMeasurement:  # fmt: skip
+    """The measurement for one frame, from the best detection of the target's class (or None)."""
+    if detection is None:
+        return TargetMeasurement(time=time)
+    box = np.asarray(detection.box, float)
+    pixel, roll, z, source = detection.center, np.nan, np.nan, ""
+    if target == "socket":
+        slots = find_slots(rgb, box)
+        if slots is not None:
+            pixel, roll = slots.point, slots.angle
+            z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
+    z_depth = box_depth(depth, box) if depth is not None else np.nan
+    if np.isfinite(z_depth):
+        z, source = z_depth, "depth"
+    elif not np.isfinite(z) and target == "plug":
+        z, source = intrinsics.fx * plug_width / max(box[2] - box[0], 1.0), "box"
+    normal = wall_normal(depth, intrinsics, box) if depth is not None else np.full(3, np.nan)
+    return TargetMeasurement(
+        valid=bool(np.isfinite(z)), time=time, pixel=np.asarray(pixel, float), depth=float(z),
+        depth_source=source, roll=float(roll), normal=normal, box=box, score=float(detection.score),
+    )  # fmt: skip

@@ -1,0 +1,1 @@
+"""Eye-in-hand unplug and plug-in (paper section 3.4, Table 5)."""

@@ -1,0 +1,313 @@
+"""Eye-in-hand unplug and plug-in (paper section 3.4, Table 5), simulated end to end or on the robot.
+
+Scene (``scene.py``): a NEMA 1-15 receptacle on a wall in front of the robot; the plug in it (unplug) or in
+the gripper's jaws (plug-in); the D435i and the gripper on the tip, each at its own pose. Loop, as on the
+robot: colour image -> YOLO -> tracking point with depth (``TargetTracker``) -> task sequencer (phases,
+IBVS, stroke, valve) -> camera twist to the base (eq. 32-34, with the slider-based tip estimate) -> the
+shared actuation chain -> the station. The gripper's valve rides on the set-point frame.
+"""
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder
+
+from ckm_drake.arc import UnreachableError
+from ckm_drake.kinematics import Coordinates
+from ckm_drake.limits import LimitError, Limits
+from ckm_drake.plug_task import Phase, PlugTaskConfig
+from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
+from ckm_drake.socket_plug import BLADE_LENGTH
+from ckm_drake.yolo import YoloModel
+from diagrams import runner
+from diagrams.dataset import draw_look
+from diagrams.experiments.plug.scenario import PlugScenario
+from diagrams.experiments.plug.scene import R_PH, X_PH, PlugScene
+from diagrams.stations import make_station
+from systems.camera_twist_to_base import CameraTwistToBase
+from systems.plug_task_sequencer import PlugTaskSequencer
+from systems.target_tracker import TargetTracker
+from systems.yolo_detector import YoloDetector
+
+CLASSES = ["socket", "plug"]
+
+
+@dataclasses.dataclass
+class Trial:
+    """What one trial draws from its seed."""
+
+    task: str
+    seed: int
+    X_WR: RigidTransform
+    look: object
+    X_GH_held: RigidTransform
+    q_start: np.ndarray
+
+
+def X_TC(scenario: PlugScenario) -> RigidTransform:
+    """The camera's optical frame on the tip (its tool mount, then the camera's own offset)."""
+    return RigidTransform(scenario.robot.tools.X_TE("camera")) @ scenario.camera.X_PC()
+
+
+def X_TG(scenario: PlugScenario) -> RigidTransform:
+    return RigidTransform(scenario.robot.tools.X_TE("gripper"))
+
+
+def target_offset(scenario: PlugScenario, task: str) -> float:
+    """How far the tracking point is ahead of the jaws at the final pose [m] (see ``PlugTaskConfig``)."""
+    half_depth = scenario.socket.plug_body[2] / 2
+    return -half_depth if task == "unplug" else half_depth
+
+
+_STARTS: dict = {}
+
+
+def nominal_start(scenario: PlugScenario) -> tuple[np.ndarray, float]:
+    """Bending coordinates with the jaws on the nominal socket's axis, square to the wall, as far in front of
+    it as ``start_distance`` or, where the robot cannot reach that, the farthest centimetre short of it that
+    it can (the camera, toed in, then sees the target near its image centre); returns (coordinates, that
+    distance). Solved once per robot, socket and distance."""
+    key = repr((scenario.robot, scenario.socket_xyz, scenario.start_distance, scenario.camera.X_PC()))
+    if key not in _STARTS:
+        X_WR = scenario.X_WR()
+        z_R = X_WR.rotation().col(2)
+        error = None
+        for d in np.arange(scenario.start_distance, scenario.standoff + 0.02, -0.01):
+            try:
+                q = inverse_kinematics(
+                    scenario.robot, X_WR.translation() + d * z_R, tool_axis_target=-z_R,
+                    X_TE=X_TG(scenario).GetAsMatrix4(), tolerance=1e-4, restarts=8,
+                )  # fmt: skip
+                _STARTS[key] = (q, float(d))
+                break
+            except UnreachableError as e:
+                error = e
+        else:
+            raise ValueError(
+                f"socket_xyz = {scenario.socket_xyz}: the jaws cannot reach a start on its axis between "
+                f"start_distance and standoff + 0.02 m ({error})"
+            )
+    return _STARTS[key]
+
+
+def jittered_start(scenario: PlugScenario, jitter) -> np.ndarray:
+    """The nominal start moved by ``jitter``, shortened (halved, up to four times) until it is inside the
+    robot's limits: the nominal start leans on some of them."""
+    limits = Limits(scenario.robot, Coordinates.BENDING)
+    q0, _ = nominal_start(scenario)
+    for scale in (1.0, 0.5, 0.25, 0.125, 0.0):
+        q = q0 + scale * np.asarray(jitter)
+        try:
+            limits.validate(q)
+            return q
+        except LimitError:
+            continue
+    return q0
+
+
+def draw_trial(scenario: PlugScenario, task: str, seed: int) -> Trial:
+    rng = np.random.default_rng([seed, 0 if task == "unplug" else 1])
+    X_WR = scenario.X_WR(rng)
+    look = dataclasses.replace(draw_look(rng, "test"), layout="single")  # looks the detector never saw
+    offset = rng.uniform(-1, 1, 3) * scenario.grasp_jitter
+    turn = np.radians(rng.uniform(-1, 1, 3) * scenario.grasp_jitter_deg)
+    held = RigidTransform(RollPitchYaw(turn), offset) if task == "plugin" else RigidTransform()
+    q = jittered_start(scenario, rng.uniform(-1, 1, 6) * scenario.start_jitter)
+    return Trial(task, seed, X_WR, look, held, q)
+
+
+def task_config(scenario: PlugScenario, task: str) -> PlugTaskConfig:
+    s = scenario
+    return PlugTaskConfig(
+        task=task,
+        intrinsics=s.camera.intrinsics(),
+        X_CG=(X_TC(s).inverse() @ X_TG(s)).GetAsMatrix4(),
+        target_offset=target_offset(s, task),
+        R_GR=R_PH.matrix().T,
+        standoff=s.standoff,
+        stroke=s.standoff + (s.press if task == "plugin" else 0.0),
+        retreat=s.retreat,
+        stroke_speed=s.stroke_speed,
+        align_tolerance_px=s.align_tolerance_px,
+        align_frames=s.align_frames,
+        gain=s.gain,
+        angular_gain=s.angular_gain,
+        max_speed=s.max_speed,
+        settle=s.settle,
+        grip_wait=s.gripper.delay + 0.3,
+        phase_timeout=s.phase_timeout,
+        lost_timeout=s.lost_timeout,
+    )
+
+
+def log_inputs() -> list[runner.LogInput]:
+    return [
+        runner.LogInput("phase", ["phase"]),
+        runner.LogInput("feature_error", ["du_px", "dv_px", "dz_m"]),
+        runner.LogInput("V_C", ["vx", "vy", "vz", "wx", "wy", "wz"]),
+        runner.LogInput("valve", ["valve"]),
+        runner.LogInput("grasp", ["grasp"]),
+        runner.LogInput("insertion_depth", ["insertion_m"]),
+        *runner.ESTIMATE_INPUTS,
+    ]
+
+
+def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, meshcat=None, hardware=None):
+    """Station + detector + tracker + sequencer + actuation as a Diagram; returns (diagram, scene)."""
+    s = scenario
+    builder = DiagramBuilder()
+    cam = dataclasses.replace(s.camera, seed=trial.seed)
+    scene = PlugScene(
+        s.socket,
+        s.gripper,
+        trial.X_WR,
+        trial.look,
+        retention_force=s.retention_force,
+        X_GH_held=trial.X_GH_held,
+    )
+    station = builder.AddNamedSystem(
+        "station",
+        make_station(
+            s.station, s.robot, s.plant, cam, control_period=1.0 / s.control_rate, hardware=hardware,
+            scene=scene, meshcat=meshcat, meshcat_publish_period=s.meshcat_publish_period,
+        ),
+    )  # fmt: skip
+    frame = 1.0 / cam.fps
+    target = "plug" if trial.task == "unplug" else "socket"
+    detector = builder.AddNamedSystem("camera0.yolo", YoloDetector(model, target, period=frame, offset=1e-4))
+    builder.Connect(station.GetOutputPort("camera0.rgb_image"), detector.GetInputPort("rgb_image"))
+    builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
+    tracker = builder.AddNamedSystem(
+        "camera0.tracker", TargetTracker(cam.intrinsics(), target, s.socket.plug_body[0], period=frame)
+    )
+    builder.Connect(station.GetOutputPort("camera0.rgb_image"), tracker.GetInputPort("rgb_image"))
+    if station.HasOutputPort("camera0.depth_image"):
+        builder.Connect(station.GetOutputPort("camera0.depth_image"), tracker.GetInputPort("depth_image"))
+    builder.Connect(detector.GetOutputPort("detections"), tracker.GetInputPort("detections"))
+    sequencer = builder.AddNamedSystem(
+        "control.sequencer", PlugTaskSequencer(task_config(s, trial.task), X_TC(s), period=1.0 / s.servo_rate)
+    )
+    builder.Connect(tracker.GetOutputPort("target"), sequencer.GetInputPort("target"))
+    builder.Connect(station.GetOutputPort("robot.X_WT"), sequencer.GetInputPort("X_WT"))
+    to_base = builder.AddNamedSystem("control.camera_twist_to_base", CameraTwistToBase(X_TC(s)))
+    builder.Connect(sequencer.GetOutputPort("V_C"), to_base.GetInputPort("V_C"))
+    builder.Connect(station.GetOutputPort("robot.X_WT"), to_base.GetInputPort("X_WT"))
+    vk = runner.add_actuation(
+        builder, station, s.robot, period=1.0 / s.control_rate, max_rate=s.slider_max_rate, q0=trial.q_start,
+        task=Task.GEOMETRIC, X_TE=X_TC(s).GetAsMatrix4(), config=ResolvedRateConfig(task=Task.GEOMETRIC),
+    )  # fmt: skip
+    builder.Connect(to_base.GetOutputPort("V_WC"), vk.GetInputPort("task_velocity"))
+    builder.Connect(sequencer.GetOutputPort("valve"), station.GetInputPort("gripper.valve"))
+    for port in ("phase", "task_state", "valve"):
+        builder.ExportOutput(sequencer.GetOutputPort(port), port)
+    for port in ("truth.grasp", "truth.insertion_depth", "truth.grasp_error", "truth.body_poses"):
+        if station.HasOutputPort(port):
+            builder.ExportOutput(station.GetOutputPort(port), port)
+    if sink is not None:
+        logger = builder.AddNamedSystem("log.frames", runner.FrameLogger(log_inputs(), frame, 4e-4, sink))
+        for port in ("phase", "feature_error", "V_C", "valve"):
+            builder.Connect(sequencer.GetOutputPort(port), logger.GetInputPort(port))
+        for name in ("grasp", "insertion_depth"):
+            source = (
+                station.GetOutputPort(f"truth.{name}")
+                if station.HasOutputPort(f"truth.{name}")
+                else runner.nan_source(builder, f"log.no_{name}", 1)
+            )
+            builder.Connect(source, logger.GetInputPort(name))
+        runner.connect_estimate_logging(builder, station, logger)
+    if station.HasOutputPort("hardware.link_ok"):
+        builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
+    return builder.Build(), scene
+
+
+def _initial_plug_pose(diagram, context, scene: PlugScene, trial: Trial) -> None:
+    """Unplug: the plug fully in its receptacle, the weld off. Plug-in: in the jaws, the weld on."""
+    plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    if trial.task == "unplug":
+        X_WP = trial.X_WR @ RigidTransform([0.0, 0.0, 1e-4])
+        plant.SetConstraintActiveStatus(plant_context, scene.weld, False)
+    else:
+        X_WG = plant.CalcRelativeTransform(
+            plant_context, plant.world_frame(), plant.GetFrameByName("gripper")
+        )
+        X_WP = X_WG @ trial.X_GH_held @ X_PH(scene.params).inverse()
+        scene.gripper.start_closed(scene.gripper.GetMyMutableContextFromRoot(context))
+    plant.SetFreeBodyPose(plant_context, scene.plug, X_WP)
+
+
+def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *, out_dir: Path, tag: str,
+              record: bool = False, progress=None):  # fmt: skip
+    """One trial; writes ``{tag}.csv`` as it goes; returns (its result, its rows)."""
+    trial = draw_trial(scenario, task, seed)
+    columns = runner.log_columns(log_inputs())
+    meshcat = runner.new_meshcat(record, frame=([-0.1, -0.2, 0.0], [0.5, 0.2, 0.7]))
+    with runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows):
+        diagram, scene = build(scenario, trial, model, sink=sink, meshcat=meshcat)
+        simulator = runner.make_simulator(diagram, scenario.station.on_hardware)
+        context = simulator.get_mutable_context()
+        _initial_plug_pose(diagram, context, scene, trial)
+        scene.update(context)
+        ended = {}
+
+        def after_chunk(ctx) -> bool:
+            scene.update(ctx)
+            phase = Phase(int(diagram.GetOutputPort("phase").Eval(ctx)[0]))
+            if phase in (Phase.DONE, Phase.FAILED):
+                ended.setdefault("t", ctx.get_time())
+                return ctx.get_time() >= ended["t"] + 0.5  # half a second more: a plug that drops has dropped
+            return False
+
+        end = scenario.settle + 6 * scenario.phase_timeout
+        wall = time.perf_counter()
+        with runner.meshcat_recording(meshcat, out_dir / f"{tag}.html"):
+            runner.advance(
+                simulator, diagram, end, tag=tag, progress=progress, chunk=1.0 / scenario.control_rate,
+                after_chunk=after_chunk,
+            )  # fmt: skip
+        wall = time.perf_counter() - wall
+        state = diagram.GetOutputPort("task_state").Eval(context)
+        depth = float(diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0])
+        grasp = bool(diagram.GetOutputPort("truth.grasp").Eval(context)[0] > 0.5)
+        grasp_error = diagram.GetOutputPort("truth.grasp_error").Eval(context)
+    data = np.array(rows, float).reshape(-1, len(columns))
+    result = judge(task, state, depth, grasp, data, columns)
+    result.update(
+        {
+            "seed": seed,
+            "time_s": (ended.get("t", context.get_time()) - scenario.settle) if result["success"] else None,
+            "sim_time_s": context.get_time(),
+            "wall_s": wall,
+            "real_time_factor": context.get_time() / wall,
+            "insertion_depth_mm": depth * 1000,
+            "grasp_error": {"lateral_mm": grasp_error[0] * 1e3, "axial_mm": grasp_error[1] * 1e3,
+                            "angle_deg": float(np.degrees(grasp_error[2]))},
+            "estimate_error": runner.estimate_error(data, columns),
+            "csv": str(out_dir / f"{tag}.csv"),
+        }
+    )  # fmt: skip
+    return result, data
+
+
+def judge(task: str, state, depth: float, grasp: bool, data, columns) -> dict:
+    """Success and the failure's reason, from the physical end state (the truth) and the task's phases."""
+    phase = Phase(int(state.phase))
+    if phase is Phase.FAILED:
+        return {"success": False, "reason": state.reason}
+    closings = np.diff(data[:, columns.index("valve")]) if len(data) > 1 else np.zeros(0)
+    if task == "unplug":
+        if grasp and depth <= 0.0:
+            return {"success": True, "reason": ""}
+        if not grasp and np.nanmax(data[:, columns.index("grasp")], initial=0) < 0.5 and closings.any():
+            return {"success": False, "reason": "missed grasp"}
+        if grasp:
+            return {"success": False, "reason": "jam"}  # held, but still in the receptacle
+        return {"success": False, "reason": "drop"}
+    if depth >= 0.9 * BLADE_LENGTH and not grasp:
+        return {"success": True, "reason": ""}
+    if depth <= 0.0 and not grasp:
+        return {"success": False, "reason": "drop"}
+    return {"success": False, "reason": "jam"}

@@ -1,0 +1,202 @@
+"""Every setting of the eye-in-hand unplug / plug-in experiment, loaded from YAML and checked first.
+
+Assumptions where the paper is silent (they are settings): a NEMA 1-15 receptacle on a wall in front of
+the robot, facing it (-x), its face 0.43 m ahead of the base axis and 0.52 m up, where the whole stroke
+(standoff to full insertion) stays inside this robot's limits with the jaws level (at 0.50 m up a cable's
+travel limit bends the stroke off its axis); a start with the jaws square to the wall as far in front of it
+as this robot (three 170 mm modules, tip 0.67 m high) reaches there, 0.19 m (the paper started about 0.5 m
+away with its own layout; with the tool level, this robot's workspace is a region about 0.1 m deep); a worn
+power strip's 3 N of retention; the gripper's capture and delay in ``GripperParams``.
+"""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+from ckm_drake.params import RobotParams, validate_robot_params
+from ckm_drake.plant import PlantParams
+from ckm_drake.socket_plug import SocketParams
+from diagrams.checks import check_camera, check_fields, check_plant, check_station, one_line
+from diagrams.stations import StationConfig
+from systems.pneumatic_gripper import GripperParams
+from systems.sim_camera import SimCameraConfig
+
+TASKS = ("unplug", "plugin")
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
+
+
+def _camera() -> SimCameraConfig:
+    # The depth stream at 424 x 240 (aligned to colour): Min-Z about 0.105 m, and the noise of its focal
+    # length; at 848 x 480 (0.19 m) or 1280 x 720 (0.28 m) it would see nothing from the start on.
+    return SimCameraConfig(
+        noise_std=2.0, parent_frame="camera", depth=True, depth_min_range=0.11, depth_fx=220.0
+    )
+
+
+def _robot() -> RobotParams:
+    robot = RobotParams()
+    robot.tools.camera.rpy_deg = [0.0, -10.0, 0.0]  # toed in 10 degrees: the jaws' target stays in view
+    return robot
+
+
+def _plant() -> PlantParams:
+    return PlantParams(payload_mass=0.18, payload_offset=0.03)  # D435i, gripper and bracket
+
+
+@dataclasses.dataclass
+class PlugScenario:
+    """Every setting of an unplug / plug-in trial (load from YAML with :func:`load_scenario`)."""
+
+    station: StationConfig = dataclasses.field(default_factory=StationConfig)
+    robot: RobotParams = dataclasses.field(default_factory=_robot)
+    plant: PlantParams = dataclasses.field(default_factory=_plant)
+    camera: SimCameraConfig = dataclasses.field(default_factory=_camera)
+    socket: SocketParams = dataclasses.field(default_factory=SocketParams)
+    gripper: GripperParams = dataclasses.field(default_factory=GripperParams)
+    socket_xyz: list[float] = dataclasses.field(default_factory=lambda: [0.43, 0.0, 0.52])
+    """The receptacle's face centre in the robot's base frame [m]; it faces -x (towards the robot)."""
+    socket_jitter: list[float] = dataclasses.field(default_factory=lambda: [0.005, 0.01, 0.01])
+    """Per trial, the socket moves uniformly within +/- these along x, y, z [m]."""
+    socket_jitter_deg: float = 3.0
+    """Per trial, the socket turns uniformly within +/- this about each axis [deg]."""
+    start_distance: float = 0.30
+    """The jaws' distance in front of the socket at the start [m], or the farthest the robot reaches short
+    of it (about 0.13 m for the defaults)."""
+    start_jitter: float = 0.3
+    """Per trial, each bending coordinate of the start moves within +/- this from the pose that looks
+    straight at the nominal socket [1/m] (0.3/m turns a module by about 3 degrees)."""
+    grasp_jitter: float = 1e-3
+    """Plug-in: the plug sits in the jaws off by up to this [m] (and grasp_jitter_deg)."""
+    grasp_jitter_deg: float = 2.0
+    retention_force: float = 3.0
+    """The receptacle's hold on the blades, against withdrawal and insertion [N] (UL 498: 13-67 N new)."""
+    standoff: float = 0.07
+    """The align phase brings the gripper this far in front of its final pose, on the socket's axis [m]."""
+    align_tolerance_px: float = 1.5
+    """Aligned when the tracking point is this close to its goal [px] (and the depth within 2 mm)..."""
+    align_frames: int = 8
+    """... in this many frames in a row."""
+    gain: float = 1.5
+    """IBVS gain lambda [1/s]."""
+    angular_gain: float = 1.5
+    """Gain of the orientation alignment with the socket's axis [1/s]."""
+    max_speed: float = 0.03
+    """Speed limit of the camera in the servo phases [m/s]."""
+    stroke_speed: float = 0.01
+    """Speed of the final stroke along the socket's axis [m/s]."""
+    press: float = 0.006
+    """Plug-in: the stroke goes this far past full insertion, against the cables' compliance [m]."""
+    retreat: float = 0.06
+    """Distance backed off along the axis after the grip or release [m]."""
+    settle: float = 3.0
+    """Time for the robot to reach its start pose before the task's clock starts [s]."""
+    phase_timeout: float = 20.0
+    """Longest time in any one phase [s]."""
+    lost_timeout: float = 1.0
+    """A detection missing this long ends the trial [s] (shorter gaps: the robot holds still)."""
+    detector_threshold: float = 0.4
+    """The YOLO score a detection needs."""
+    servo_rate: float = 30.0
+    """Rate of the task sequencer and its servo [Hz] (the camera's frame rate)."""
+    control_rate: float = 100.0
+    """Rate of the velocity kinematics and the cable mapper [Hz]."""
+    slider_max_rate: float = 0.05
+    """Slider speed limit [m/s]."""
+    meshcat_publish_period: float = 1 / 15
+
+    def X_WR(self, rng=None) -> RigidTransform:
+        """The receptacle frame R in W (R's +z out of the wall, +y up), jittered when ``rng`` is given."""
+        xyz, rpy = np.array(self.socket_xyz, float), np.zeros(3)
+        if rng is not None:
+            xyz = xyz + rng.uniform(-1, 1, 3) * self.socket_jitter
+            rpy = np.radians(rng.uniform(-1, 1, 3) * self.socket_jitter_deg)
+        facing = RotationMatrix(np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+        return RigidTransform(facing @ RotationMatrix(RollPitchYaw(rpy)), xyz)
+
+
+def load_scenario(path: str | Path | None = None, text: str | None = None) -> PlugScenario:
+    """The default scenario, updated from a YAML file and then from YAML text, then checked."""
+    scenario = PlugScenario()
+    for option, kwargs in (("--scenario", {"filename": path}), ("--scenario-text", {"data": text})):
+        if not next(iter(kwargs.values())):
+            continue
+        try:
+            scenario = yaml_load_typed(
+                schema=PlugScenario, defaults=scenario, **{k: str(v) for k, v in kwargs.items()}
+            )
+        except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields and wrong types alike
+            raise ValueError(f"{option}: {one_line(e)}") from e
+    validate_scenario(scenario)
+    return scenario
+
+
+def validate_scenario(s: PlugScenario) -> None:
+    """Raises ValueError naming the first field that makes no physical sense, with its allowed range."""
+    check_station(s.station)
+    validate_robot_params(s.robot)
+    check_plant(s.plant)
+    check_camera(s.camera)
+    check_fields(
+        s.socket,
+        "socket.",
+        ranges={
+            "clearance": (0.0, 2e-3, "m"),
+            "slot_depth": (0.018, 0.05, "m"),
+            "plug_mass": (1e-3, 1.0, "kg"),
+            "friction": (0.0, 2.0, ""),
+        },
+        positive=["receptacle_width", "receptacle_height", "cable_radius", "cable_length"],
+    )
+    check_fields(
+        s.gripper,
+        "gripper.",
+        ranges={
+            "delay": (0.0, 2.0, "s"),
+            "capture_lateral": (0.0, 0.02, "m"),
+            "capture_axial": (0.0, 0.03, "m"),
+            "capture_angle_deg": (0.0, 45.0, "deg"),
+        },
+    )
+    check_fields(
+        s,
+        "",
+        ranges={
+            "socket_jitter_deg": (0.0, 10.0, "deg"),
+            "start_distance": (0.1, 0.6, "m"),
+            "start_jitter": (0.0, 2.0, "1/m"),
+            "grasp_jitter": (0.0, 5e-3, "m"),
+            "grasp_jitter_deg": (0.0, 10.0, "deg"),
+            "retention_force": (0.0, 70.0, "N"),
+            "standoff": (0.01, 0.2, "m"),
+            "align_tolerance_px": (0.1, 50.0, "px"),
+            "align_frames": (1, 300, "frames"),
+            "gain": (1e-3, 10.0, "1/s"),
+            "angular_gain": (0.0, 10.0, "1/s"),
+            "max_speed": (1e-3, 0.2, "m/s"),
+            "stroke_speed": (1e-3, 0.1, "m/s"),
+            "press": (0.0, 0.02, "m"),
+            "retreat": (0.01, 0.2, "m"),
+            "settle": (0.0, 30.0, "s"),
+            "phase_timeout": (0.5, 600.0, "s"),
+            "lost_timeout": (0.05, 60.0, "s"),
+            "detector_threshold": (0.01, 0.99, ""),
+            "servo_rate": (1.0, 240.0, "Hz"),
+            "control_rate": (1.0, 1000.0, "Hz"),
+            "slider_max_rate": (1e-4, 0.2, "m/s"),
+            "meshcat_publish_period": (1e-3, 1.0, "s"),
+        },
+    )
+    for name in ("socket_xyz", "socket_jitter"):
+        if len(getattr(s, name)) != 3:
+            raise ValueError(f"{name} = {getattr(s, name)}; allowed: 3 numbers [m]")
+    if not all(0 <= v <= 0.05 for v in s.socket_jitter):
+        raise ValueError(f"socket_jitter = {s.socket_jitter}; allowed: 0 to 0.05 m each")
+    if s.plant.mode != "tendon":
+        raise ValueError(f"plant.mode = {s.plant.mode!r}; allowed: 'tendon' (the servo drives the sliders)")
+    if s.camera.parent_frame != "camera":
+        raise ValueError(f"camera.parent_frame = {s.camera.parent_frame!r}; allowed: 'camera' (eye-in-hand)")
+    if not s.camera.depth:
+        raise ValueError("camera.depth = false; allowed: true (the servo reads the depth image)")

@@ -1,0 +1,60 @@
+"""The receptacle's grip on a plug's blades: how much axial friction the contacts give at this instant."""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.systems.framework import LeafSystem
+
+
+class PlugRetention(LeafSystem):
+    """The damping c [N s/m] that makes the axial force c * v equal the receptacle's hold F_ret at the
+    plug's axial speed v (regularised below ``v_smooth``), scaled up over the first ``ramp`` of engagement,
+    zero when the blades are out.
+
+    .. pydrake_system::
+
+        name: PlugRetention
+        input_ports:
+        - body_poses
+        - body_spatial_velocities
+        output_ports:
+        - damping
+        - insertion_depth
+
+    A friction force applied as an explicit force chatters at the plant's step (3 N on a 35 g plug changes
+    its speed by 0.17 m/s in 2 ms); as the damping of a compliant distance constraint along the socket's
+    axis (``diagrams/experiments/plug/scene.py``) the solver treats it implicitly, and updated every
+    control period from the speed it is Coulomb friction: F_ret against withdrawal and insertion alike.
+    ``insertion_depth``: how far the blades are in [m] (0 out, the blade length fully in).
+    """
+
+    def __init__(self, plug_body_index, X_WR: RigidTransform, blade_length: float, force: float,
+                 ramp: float = 2e-3, v_smooth: float = 2e-4):  # fmt: skip
+        super().__init__()
+        if not (np.isfinite(force) and force >= 0):
+            raise ValueError(f"retention force = {force}; allowed: >= 0 N")
+        self._plug, self._X_RW, self._axis_W = plug_body_index, X_WR.inverse(), X_WR.rotation().col(2)
+        self._length, self._force, self._ramp, self._v = blade_length, force, ramp, v_smooth
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
+        self.DeclareVectorOutputPort("damping", 1, self._calc_damping)
+        self.DeclareVectorOutputPort("insertion_depth", 1, self._calc_depth)
+
+    def depth(self, context) -> float:
+        X_WP = self._poses.Eval(context)[int(self._plug)]
+        z = (self._X_RW @ X_WP).translation()[2]
+        return float(np.clip(self._length - z, 0.0, None))
+
+    def hold(self, depth: float) -> float:
+        """The axial friction force at this engagement [N]."""
+        return self._force * min(1.0, depth / self._ramp) if depth > 0 else 0.0
+
+    def _calc_depth(self, context, output) -> None:
+        output.SetFromVector([self.depth(context)])
+
+    def _calc_damping(self, context, output) -> None:
+        v = self._velocities.Eval(context)[int(self._plug)].translational() @ self._axis_W
+        output.SetFromVector([self.hold(self.depth(context)) / max(abs(v), self._v)])

@@ -1,0 +1,122 @@
+"""The plug experiment's physics: the receptacle holds the blades with its retention force (no more, no
+less, both ways, without chatter), and the gripper grasps only what is inside its capture, after its delay."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForce, MultibodyPlantConfig
+from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from ckm_drake.plant import CkmPlant
+from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, SocketParams
+from diagrams.experiments.plug.scene import X_PH, PlugScene
+from systems.pneumatic_gripper import GripperParams
+
+X_WR = RigidTransform(RollPitchYaw(np.radians([90.0, 0.0, -90.0])), [0.4, 0.0, 0.5])  # facing -x, +y up
+PARAMS = SocketParams()
+
+
+class Rig:
+    """The scene on its own: the wall socket, the plug, and a fixed 'hand' carrying the gripper frame at
+    ``X_WG``; ``push`` [N] along the socket's axis on the plug (positive: out of the socket)."""
+
+    def __init__(self, push=0.0, retention=3.0, X_WG=None, gravity=True):
+        X_WG = X_WG or RigidTransform([0.2, 0.0, 0.5])
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(time_step=2e-3, discrete_contact_approximation="sap"), builder
+        )
+        if not gravity:
+            plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        hand = plant.AddRigidBody("hand", SpatialInertia.SolidBoxWithMass(0.1, 0.02, 0.02, 0.02))
+        plant.WeldFrames(plant.world_frame(), hand.body_frame(), X_WG)
+        plant.AddFrame(FixedOffsetFrame("gripper", hand.body_frame(), RigidTransform()))
+        self.scene = PlugScene(PARAMS, GripperParams(), X_WR, SocketLook(), retention_force=retention)
+        self.scene.add_bodies(plant)
+        plant.Finalize()
+        self.scene(builder, CkmPlant(plant, scene_graph, None, None, [], [], [], 0.0))
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = self.scene.plug.index()
+        force.F_Bq_W = SpatialForce(np.zeros(3), push * X_WR.rotation().col(2))
+        source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
+        builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+        self.diagram = builder.Build()
+        self.plant = plant
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        self.diagram.GetInputPort("gripper.valve").FixValue(self.context, [0.0])
+        plant.SetConstraintActiveStatus(self.plant_context, self.scene.weld, False)
+
+    def place_plug(self, X_WP: RigidTransform) -> None:
+        self.plant.SetFreeBodyPose(self.plant_context, self.scene.plug, X_WP)
+        self.scene.update(self.context)
+
+    def advance(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / 0.01))):  # the runner's control period
+            self.simulator.AdvanceTo(self.context.get_time() + 0.01)
+            self.scene.update(self.context)
+
+    def output(self, name: str) -> np.ndarray:
+        return self.diagram.GetOutputPort(name).Eval(self.context)
+
+
+def depth_after(push: float, start_depth: float, seconds: float = 1.0) -> float:
+    rig = Rig(push)
+    rig.place_plug(X_WR @ RigidTransform([0, 0, BLADE_LENGTH - start_depth]))
+    rig.advance(seconds)
+    return float(rig.output("truth.insertion_depth")[0])
+
+
+def test_a_plug_in_the_socket_stays_there_under_gravity():
+    assert depth_after(0.0, BLADE_LENGTH - 1e-4, 2.0) == pytest.approx(BLADE_LENGTH, abs=0.3e-3)
+
+
+def test_the_retention_force_holds_a_weaker_pull_and_gives_to_a_stronger_one():
+    assert depth_after(2.0, BLADE_LENGTH - 1e-4) > BLADE_LENGTH - 1e-3  # 2 N < 3 N: held
+    assert depth_after(4.0, BLADE_LENGTH - 1e-4) == 0.0  # 4 N > 3 N: pulled out within a second
+
+
+def test_the_retention_force_resists_insertion_the_same_way():
+    assert depth_after(-2.0, 0.008) == pytest.approx(0.008, abs=1e-3)  # 2 N push: stuck half way
+    assert depth_after(-4.0, 0.008) > BLADE_LENGTH - 0.5e-3  # 4 N: seated
+
+
+def test_the_gripper_grasps_only_inside_its_capture_and_after_its_delay():
+    X_WG = RigidTransform([0.2, 0.0, 0.5])
+    for offset, expected in (([0.002, 0.0, 0.0], 1.0), ([0.0, 0.0, 0.005], 1.0), ([0.006, 0.0, 0.0], 0.0)):
+        rig = Rig(X_WG=X_WG, gravity=False)  # the plug floats where it is put while the jaws close
+        rig.place_plug(X_WG @ RigidTransform(offset) @ X_PH(PARAMS).inverse())
+        rig.diagram.GetInputPort("gripper.valve").FixValue(rig.context, [1.0])
+        rig.advance(0.1)
+        assert rig.output("truth.grasp")[0] == 0.0  # the jaws are still closing (0.15 s)
+        rig.advance(0.2)
+        assert rig.output("truth.grasp")[0] == expected, offset
+        assert rig.output("truth.grasp_error")[0] == pytest.approx(np.hypot(*offset[:2]), abs=1e-4)
+    turned = Rig(X_WG=X_WG, gravity=False)
+    turned.place_plug(
+        X_WG @ RigidTransform(RollPitchYaw(0, 0, np.radians(12)), [0, 0, 0]) @ X_PH(PARAMS).inverse()
+    )
+    turned.diagram.GetInputPort("gripper.valve").FixValue(turned.context, [1.0])
+    turned.advance(0.3)
+    assert turned.output("truth.grasp")[0] == 0.0  # 12 degrees off: more than the jaws square (8)
+
+
+def test_a_grasped_plug_rides_with_the_jaws_and_drops_when_they_open():
+    X_WG = RigidTransform([0.2, 0.0, 0.5])
+    rig = Rig(X_WG=X_WG)
+    rig.scene.gripper.start_closed(rig.scene.gripper.GetMyMutableContextFromRoot(rig.context))
+    rig.place_plug(X_WG @ RigidTransform([0.002, 0.0, 0.0]) @ X_PH(PARAMS).inverse())  # the weld goes on
+    rig.diagram.GetInputPort("gripper.valve").FixValue(rig.context, [1.0])
+    rig.advance(1.0)
+    X_WP = rig.plant.EvalBodyPoseInWorld(rig.plant_context, rig.scene.plug)
+    assert (X_WP @ X_PH(PARAMS)).translation() == pytest.approx(X_WG.translation(), abs=2e-4)  # centred
+    rig.diagram.GetInputPort("gripper.valve").FixValue(rig.context, [0.0])
+    rig.advance(0.5)
+    X_WP = rig.plant.EvalBodyPoseInWorld(rig.plant_context, rig.scene.plug)
+    assert X_WP.translation()[2] < 0.5 - 0.3  # fell: g t^2 / 2 = 0.6 m in 0.35 s... at least 0.3 m

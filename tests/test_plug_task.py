@@ -1,0 +1,164 @@
+"""The eye-in-hand task: the align servo converges on a moving camera, the phases run in order, a lost
+detection and a timeout end a trial, and the wall's normal and depth are measured from a depth image."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from ckm_drake.plug_task import Phase, PlugTaskConfig, align_twist, desired_features, initial_state, step
+from ckm_drake.servo import CameraIntrinsics
+from ckm_drake.target_measurement import TargetMeasurement, box_depth, wall_normal
+
+INTR = CameraIntrinsics()
+X_TC = RigidTransform(RollPitchYaw(np.radians([0.0, -10.0, 0.0])), [0.035, 0.0, 0.025])
+X_TG = RigidTransform([0.0, 0.0, 0.06])
+
+
+def config(task="plugin", **changes) -> PlugTaskConfig:
+    values = dict(
+        task=task, intrinsics=INTR, X_CG=(X_TC.inverse() @ X_TG).GetAsMatrix4(),
+        target_offset=0.013 if task == "plugin" else -0.013, R_GR=np.eye(3), standoff=0.07, stroke=0.076,
+        retreat=0.06, stroke_speed=0.01, align_tolerance_px=1.0, align_frames=5, gain=2.0, angular_gain=2.0,
+        max_speed=0.05, settle=0.5, grip_wait=0.4, phase_timeout=20.0, lost_timeout=1.0,
+    )  # fmt: skip
+    values.update(changes)
+    return PlugTaskConfig(**values)
+
+
+def twist_exp(X: RigidTransform, V_C, dt: float) -> RigidTransform:
+    """Moves a frame by the twist [v; omega] given in its own frame for dt."""
+    w = np.asarray(V_C[3:]) * dt
+    angle = np.linalg.norm(w)
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    R = RotationMatrix(AngleAxis(angle, w / angle)) if angle > 0 else RotationMatrix()
+    return X @ RigidTransform(R, np.asarray(V_C[:3]) * dt)
+
+
+def measure(X_WC: RigidTransform, X_WR: RigidTransform, t: float) -> TargetMeasurement:
+    """A perfect camera: the receptacle frame's origin, its depth, its x axis's angle, the wall's normal."""
+    X_CR = X_WC.inverse() @ X_WR
+    p = X_CR.translation()
+    x_axis = X_CR.rotation().col(0)
+    tip = INTR.project(p + 0.01 * x_axis)
+    pixel = INTR.project(p)
+    return TargetMeasurement(
+        valid=True, time=t, pixel=pixel, depth=float(p[2]), roll=float(np.arctan2(*(tip - pixel)[::-1])),
+        normal=X_CR.rotation().col(2), score=0.9,
+    )  # fmt: skip
+
+
+def test_the_goal_puts_the_target_on_the_jaws_axis_at_the_standoff():
+    c = config()
+    pixel, z = desired_features(c, 0.05)
+    p_C = np.array([*(INTR.centred(pixel) / [INTR.fx, INTR.fy]), 1.0]) * z
+    p_G = (np.linalg.inv(c.X_CG) @ [*p_C, 1.0])[:3]
+    assert p_G == pytest.approx([0.0, 0.0, c.target_offset + 0.05], abs=1e-9)
+
+
+@pytest.mark.parametrize("task", ["plugin", "unplug"])
+def test_the_align_servo_brings_the_jaws_onto_the_socket_axis(task):
+    """A camera moved exactly by the commanded twist from 3 cm off, turned 6 degrees: the jaws end on the
+    socket's axis at the standoff, square to the wall (and, plug-in, the blades along the slots)."""
+    c = config(task)
+    X_WR = RigidTransform(RollPitchYaw(np.radians([180.0, 0, 0])), [0.0, 0.0, 0.0])  # facing +z... towards -z
+    X_WR = RigidTransform(
+        RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3]
+    )  # R's +z towards W's -z
+    X_WG_goal = X_WR @ RigidTransform(
+        RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0, 0, c.target_offset + c.standoff]
+    )
+    X_WC = (
+        X_WG_goal
+        @ RigidTransform(RollPitchYaw(np.radians([4.0, -3.0, 3.0])), [0.02, -0.02, -0.01])
+        @ X_TG.inverse()
+        @ X_TC
+    )
+    normal_W = X_WR.rotation().col(2)
+    for k in range(600):
+        m = measure(X_WC, X_WR, k / 30)
+        V, errors = align_twist(c, m, X_WC.rotation().matrix(), normal_W)
+        X_WC = twist_exp(X_WC, V, 1 / 30)
+    X_WG = X_WC @ X_TC.inverse() @ X_TG
+    assert np.hypot(errors[0], errors[1]) < 0.05 and abs(errors[2]) < 1e-4
+    axis = X_WG.rotation().col(2)
+    assert axis @ -normal_W == pytest.approx(1.0, abs=1e-6)
+    p_R = (X_WR.inverse() @ X_WG).translation()
+    assert p_R[:2] == pytest.approx([0, 0], abs=1e-4)  # on the axis
+    assert p_R[2] == pytest.approx(c.target_offset + c.standoff, abs=1e-4)
+    if task == "plugin":
+        assert abs(errors[4]) < 1e-3  # the slots' line where the blades want it
+
+
+def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0):
+    """Steps the task at 30 Hz with a fixed camera and target (``seen(t)``: whether the target is detected)
+    and returns the phases visited with their start times, and the final state."""
+    X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
+    X_WC = RigidTransform()
+    state, visited = initial_state(c), []
+    for k in range(int(seconds * 30)):
+        t = k / 30
+        m = measure(X_WC, X_WR, t) if seen(t) else TargetMeasurement(time=t)
+        before = state.phase
+        state, V = step(c, state, t, m, X_WC.GetAsMatrix4())
+        if not visited or visited[-1][0] is not state.phase:
+            visited.append((state.phase, t))
+        if before is state.phase is Phase.STROKE:
+            assert V[:3] == pytest.approx([0, 0, c.stroke_speed])  # into the wall, along its normal
+    return visited, state
+
+
+def test_the_phases_run_in_order_and_the_valve_switches_once():
+    # The camera does not move here: align ends when the goal is where the target already is.
+    c = config("unplug", align_tolerance_px=1e3, align_tolerance_z=1.0, align_tolerance_angle=np.pi)
+    visited, state = run_phases(c, lambda t: True)
+    phases = [p for p, _ in visited]
+    assert phases == [
+        Phase.SETTLE,
+        Phase.DETECT,
+        Phase.ALIGN,
+        Phase.STROKE,
+        Phase.GRIP,
+        Phase.RETREAT,
+        Phase.DONE,
+    ]
+    times = dict(visited)
+    assert times[Phase.DETECT] == pytest.approx(c.settle, abs=1 / 30)
+    assert times[Phase.GRIP] - times[Phase.STROKE] == pytest.approx(c.stroke / c.stroke_speed, abs=1 / 15)
+    assert times[Phase.DONE] - times[Phase.RETREAT] == pytest.approx(
+        c.retreat / (2 * c.stroke_speed), abs=1 / 15
+    )
+    assert state.valve == 1.0  # unplug: the jaws closed once, at the end of the stroke
+
+
+def test_a_lost_detection_holds_then_ends_the_trial():
+    c = config("plugin", align_tolerance_px=1e-6)  # never aligned
+    visited, state = run_phases(c, lambda t: t < 3.0 or 3.5 < t < 5.0)
+    assert state.phase is Phase.FAILED and state.reason == "lost detection"
+    assert dict(visited)[Phase.FAILED] == pytest.approx(
+        5.0 + c.lost_timeout, abs=2 / 30
+    )  # 0.5 s gap survived
+
+
+def test_a_phase_that_never_ends_times_out():
+    c = config("plugin", align_tolerance_px=1e-6, phase_timeout=4.0)
+    _, state = run_phases(c, lambda t: True, seconds=10.0)
+    assert state.phase is Phase.FAILED and state.reason == "timeout (align)"
+
+
+def test_the_wall_normal_and_depth_come_from_a_tilted_plane():
+    n_true = RollPitchYaw(np.radians([8.0, -5.0, 0.0])).ToRotationMatrix().col(2)
+    n_true = -n_true if n_true[2] > 0 else n_true  # towards the camera
+    v, u = np.mgrid[0:480, 0:640]
+    rays = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones_like(u, float)], -1)
+    p0 = np.array([0.01, -0.02, 0.25])
+    z = (p0 @ n_true) / (rays @ n_true)  # where each pixel's ray meets the plane
+    rng = np.random.default_rng(0)
+    depth = (z + rng.normal(0, 2e-4, z.shape)).astype(np.float32)
+    box = (280, 200, 360, 280)
+    normal = wall_normal(depth, INTR, box)
+    assert np.degrees(np.arccos(normal @ n_true)) < 0.3
+    assert box_depth(depth, box) == pytest.approx(z[240, 320], abs=1e-3)
+    depth[:] = 0  # nothing in range
+    assert np.isnan(wall_normal(depth, INTR, box)).all() and np.isnan(box_depth(depth, box))
