@@ -62,6 +62,8 @@ class PlugTaskConfig:
     align_tolerance_angle: float = np.radians(1.0)
     frame_age: float = 0.1
     """A measurement older than this is not used [s]."""
+    line_gain: float = 3.0
+    """Gain pulling the stroke and the retreat back onto their straight line [1/s]."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +80,9 @@ class TaskState:
     reason: str = ""
     error: tuple = (np.nan, np.nan, np.nan)
     """The feature error [du px, dv px, dZ m] of the last measurement used."""
+    X_WC0: tuple = ()  # noqa: N815 - monogram notation
+    """The camera's estimated pose (4 x 4, flattened) when the stroke or the retreat began: the straight
+    line they follow starts there."""
 
 
 def initial_state(config: PlugTaskConfig) -> TaskState:
@@ -174,17 +179,32 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
         good = state.good_frames + 1 if ok else 0
         state = dataclasses.replace(state, normal_W=tuple(normal), good_frames=good, error=tuple(e[:3]))
         if good >= config.align_frames:
-            return go(Phase.STROKE), still
+            return go(Phase.STROKE, X_WC0=tuple(X_WC.ravel())), still
         return state, twist
-    axis_C = R_WC.T @ -np.array(state.normal_W)  # into the wall
+    axis_W = -np.array(state.normal_W)  # into the wall
     if state.phase is Phase.STROKE:
         if elapsed >= config.stroke / config.stroke_speed:
             return go(Phase.GRIP, valve=1.0 - state.valve), still
-        return state, np.concatenate([config.stroke_speed * axis_C, np.zeros(3)])
+        return state, line_twist(config, state, X_WC, axis_W, config.stroke_speed, elapsed)
     if state.phase is Phase.GRIP:
-        return (go(Phase.RETREAT) if elapsed >= config.grip_wait else state), still
+        return (go(Phase.RETREAT, X_WC0=tuple(X_WC.ravel())) if elapsed >= config.grip_wait else state), still
     # RETREAT
     speed = 2 * config.stroke_speed
     if elapsed >= config.retreat / speed:
         return go(Phase.DONE), still
-    return state, np.concatenate([-speed * axis_C, np.zeros(3)])
+    return state, line_twist(config, state, X_WC, axis_W, -speed, elapsed)
+
+
+def line_twist(config: PlugTaskConfig, state: TaskState, X_WC, axis_W, speed: float, elapsed: float):
+    """The camera twist (camera frame) along the straight line from ``state.X_WC0`` in direction ``axis_W``
+    at ``speed``, with the estimate's drift off the line (and off the start's orientation) pulled back:
+    integrated rates drift, and a millimetre across the slots is a jam."""
+    X0 = np.asarray(state.X_WC0, float).reshape(4, 4)
+    p_goal = X0[:3, 3] + axis_W * speed * elapsed
+    v_W = axis_W * speed + config.line_gain * (p_goal - X_WC[:3, 3])
+    R_err = X0[:3, :3] @ X_WC[:3, :3].T  # rotation from the present orientation to the start's
+    angle = np.arccos(np.clip((np.trace(R_err) - 1) / 2, -1.0, 1.0))
+    w = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]])
+    omega_W = config.line_gain * (angle / (2 * np.sin(angle)) * w if angle > 1e-9 else w / 2)
+    R_CW = X_WC[:3, :3].T
+    return np.concatenate([R_CW @ v_W, R_CW @ omega_W])

@@ -439,7 +439,7 @@ def test_stations_export_the_same_ports(emulator, tmp_path):
         # The heart's scene has no gripper; the plug's has, and then the two stations match exactly.
         assert ports(sim, "truth.") == ports(hw, "hardware.") - {"gripper.valve"}
         assert {"robot.slider_command", "robot.slider_status", "camera0.rgb_image"} <= ports(sim, "truth.")
-        from ckm_drake.socket_plug import SocketLook, SocketParams
+        from ckm_drake.socket_plug import SocketLook
         from diagrams.experiments.plug.scenario import PlugScenario
         from diagrams.experiments.plug.scene import PlugScene
 

@@ -91,12 +91,14 @@ def test_the_align_servo_brings_the_jaws_onto_the_socket_axis(task):
         assert abs(errors[4]) < 1e-3  # the slots' line where the blades want it
 
 
-def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0):
-    """Steps the task at 30 Hz with a fixed camera and target (``seen(t)``: whether the target is detected)
-    and returns the phases visited with their start times, and the final state."""
+def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None):
+    """Steps the task at 30 Hz, the camera moved by the commanded twist (``seen(t)``: whether the target is
+    detected; ``kick``: a sideways shift [m] of the camera 10 frames into the stroke, as a drift of the
+    robot would); returns the phases visited with their start times, the final state and the camera's
+    largest distance from the stroke's line in its last second."""
     X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
     X_WC = RigidTransform()
-    state, visited = initial_state(c), []
+    state, visited, stroke_frames, off_line = initial_state(c), [], 0, []
     for k in range(int(seconds * 30)):
         t = k / 30
         m = measure(X_WC, X_WR, t) if seen(t) else TargetMeasurement(time=t)
@@ -105,14 +107,21 @@ def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0):
         if not visited or visited[-1][0] is not state.phase:
             visited.append((state.phase, t))
         if before is state.phase is Phase.STROKE:
-            assert V[:3] == pytest.approx([0, 0, c.stroke_speed])  # into the wall, along its normal
-    return visited, state
+            stroke_frames += 1
+            if kick is not None and stroke_frames == 10:
+                X_WC = RigidTransform(kick) @ X_WC
+            if t - dict(visited)[Phase.STROKE] > c.stroke / c.stroke_speed - 1.0:
+                d = X_WC.translation() - np.reshape(state.X_WC0, (4, 4))[:3, 3]
+                off_line.append(np.linalg.norm(d[:2]))  # the line: along W's z, the socket's axis here
+        X_WC = twist_exp(X_WC, V, 1 / 30)
+    return visited, state, max(off_line, default=np.nan)
 
 
 def test_the_phases_run_in_order_and_the_valve_switches_once():
     # The camera does not move here: align ends when the goal is where the target already is.
     c = config("unplug", align_tolerance_px=1e3, align_tolerance_z=1.0, align_tolerance_angle=np.pi)
-    visited, state = run_phases(c, lambda t: True)
+    visited, state, off_line = run_phases(c, lambda t: True)
+    assert off_line < 1e-6  # the stroke runs straight along the socket's axis
     phases = [p for p, _ in visited]
     assert phases == [
         Phase.SETTLE,
@@ -132,9 +141,15 @@ def test_the_phases_run_in_order_and_the_valve_switches_once():
     assert state.valve == 1.0  # unplug: the jaws closed once, at the end of the stroke
 
 
+def test_the_stroke_pulls_a_drift_back_onto_its_line():
+    c = config("plugin", align_tolerance_px=1e3, align_tolerance_z=1.0, align_tolerance_angle=np.pi)
+    _, _, off_line = run_phases(c, lambda t: True, kick=[0.002, -0.001, 0.0])
+    assert off_line < 1e-5  # 2.2 mm off, back within 10 um by the stroke's last second
+
+
 def test_a_lost_detection_holds_then_ends_the_trial():
     c = config("plugin", align_tolerance_px=1e-6)  # never aligned
-    visited, state = run_phases(c, lambda t: t < 3.0 or 3.5 < t < 5.0)
+    visited, state, _ = run_phases(c, lambda t: t < 3.0 or 3.5 < t < 5.0)
     assert state.phase is Phase.FAILED and state.reason == "lost detection"
     assert dict(visited)[Phase.FAILED] == pytest.approx(
         5.0 + c.lost_timeout, abs=2 / 30
@@ -143,7 +158,7 @@ def test_a_lost_detection_holds_then_ends_the_trial():
 
 def test_a_phase_that_never_ends_times_out():
     c = config("plugin", align_tolerance_px=1e-6, phase_timeout=4.0)
-    _, state = run_phases(c, lambda t: True, seconds=10.0)
+    _, state, _ = run_phases(c, lambda t: True, seconds=10.0)
     assert state.phase is Phase.FAILED and state.reason == "timeout (align)"
 
 
