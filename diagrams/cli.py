@@ -256,6 +256,34 @@ def cmd_heart(args) -> None:
     _emit(args, payload, text)
 
 
+def cmd_plug(args) -> None:
+    from diagrams.experiments.plug.experiment import nominal_start, run_plug
+    from diagrams.experiments.plug.scenario import load_scenario
+
+    if args.scenario is not None:
+        existing_file("--scenario", args.scenario)
+    scenario = load_scenario(args.scenario, args.scenario_text)
+    if args.robot is not None:
+        scenario.robot = _params(args)
+    model = existing_file("--model", args.model)
+    json_file = _json_file(args)
+    writable_dir("--out", args.out)
+    nominal_start(scenario)  # the socket must be reachable: refused here, before any trial starts
+    tasks = ["unplug", "plugin"] if args.task == "both" else [args.task]
+    payload, text = run_plug(
+        scenario,
+        tasks,
+        args.trials,
+        args.seed,
+        args.out,
+        model,
+        json_file,
+        record=args.meshcat,
+        jobs=args.jobs,
+    )
+    _emit(args, payload, text)
+
+
 def cmd_emulate_teensy(args) -> None:
     import threading
 
@@ -489,6 +517,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
     )
+    p = add(
+        "plug", cmd_plug, "eye-in-hand unplug and plug-in, simulated (section 3.4, Table 5)", json_file=True
+    )
+    p.add_argument("--task", choices=["unplug", "plugin", "both"], default="both")
+    p.add_argument(
+        "--trials", type=_integer(1, 1000), default=5, help="randomized trials per task (default 5)"
+    )
+    p.add_argument(
+        "--seed", type=_integer(0, 2**31 - 1000), default=0, help="seed of the first trial (default 0)"
+    )
+    p.add_argument("--meshcat", action="store_true", help="record the first trial of each task (OUT/*.html)")
+    p.add_argument("--out", default="out", help="folder for the results (default: out)")
+    p.add_argument("--jobs", type=jobs, default=2, help="trials in parallel processes, 1-64 (default 2)")
+    p.add_argument("--scenario", help="scenario YAML (default: the PlugScenario's values)")
+    p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
+    p.add_argument("--model", default=str(DEFAULT_MODEL), help="the ONNX detector (default: the shipped one)")
     p = add("emulate-teensy", cmd_emulate_teensy, "a Teensy emulator on a pty; prints the path to open")
     p.add_argument(
         "--link", default="/tmp/ckm-teensy", help="symlink to the live pty (default /tmp/ckm-teensy)"

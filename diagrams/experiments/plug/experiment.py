@@ -8,6 +8,7 @@ shared actuation chain -> the station. The gripper's valve rides on the set-poin
 """
 
 import dataclasses
+import json
 import time
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from ckm_drake.socket_plug import BLADE_LENGTH
 from ckm_drake.yolo import YoloModel
 from diagrams import runner
 from diagrams.dataset import draw_look
+from diagrams.experiments.plug.report import format_table, plot_trial, scenario_summary, summarize
 from diagrams.experiments.plug.scenario import PlugScenario
 from diagrams.experiments.plug.scene import R_PH, X_PH, PlugScene
 from diagrams.stations import make_station
@@ -311,3 +313,72 @@ def judge(task: str, state, depth: float, grasp: bool, data, columns) -> dict:
     if depth <= 0.0 and not grasp:
         return {"success": False, "reason": "drop"}
     return {"success": False, "reason": "jam"}
+
+
+def load_model(path: Path, scenario: PlugScenario) -> YoloModel:
+    """The detector: an ONNX file with its ``model.json`` (classes and input size) beside it."""
+    meta_path = Path(path).with_suffix(".json")
+    meta = (
+        json.loads(meta_path.read_text()) if meta_path.is_file() else {"classes": CLASSES, "input_size": 320}
+    )
+    return YoloModel(
+        path, meta["classes"], input_size=meta["input_size"], score_threshold=scenario.detector_threshold
+    )
+
+
+def _run_job(args) -> tuple[str, dict]:
+    scenario, task, seed, model_path, out, tag, record = args
+    result, data = run_trial(scenario, task, seed, load_model(model_path, scenario), out_dir=out, tag=tag,
+                             record=record)  # fmt: skip
+    if record:
+        plot_trial(out / f"{tag}.png", data, runner.log_columns(log_inputs()), f"{task}, seed {seed}")
+    return task, result
+
+
+def run_plug(scenario: PlugScenario, tasks, trials: int, seed: int, out_dir, model_path, json_path=None,
+             record: bool = True, jobs: int = 2, quiet: bool = False):  # fmt: skip
+    """Runs ``trials`` randomized trials of each task (``jobs`` processes), writes files; returns (payload,
+    table text). Every trial writes its CSV as it goes; the JSON is written at the end, also when a trial
+    fails or a signal ends the command, with every finished trial (none finished: an earlier JSON stays)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    json_file = Path(json_path) if json_path else out / "plug.json"
+    progress = None if quiet else runner.Progress()
+    payload = {
+        "experiment": "eye_in_hand_plug",
+        "scenario": scenario_summary(scenario),
+        "model": str(model_path),
+        "results": {},
+    }
+    finished: dict[str, list] = {task: [] for task in tasks}
+    total = len(tasks) * trials
+    status = "failed"
+    work = [
+        (scenario, task, seed + k, model_path, out, f"{task}_trial{k + 1}", record and k == 0)
+        for task in tasks
+        for k in range(trials)
+    ]
+    try:
+        for done, (task, result) in enumerate(runner.run_parallel(_run_job, work, jobs), 1):
+            finished[task].append(result)
+            if progress:
+                verdict = "success" if result["success"] else result["reason"]
+                progress(f"{done}/{total} trials; {task} seed {result['seed']}: {verdict}")
+        status = "complete"
+    except KeyboardInterrupt as e:
+        status = f"interrupted ({e})" if str(e) else "interrupted"
+        raise
+    finally:
+        if progress:
+            progress.done()
+        for task, res in finished.items():
+            res.sort(key=lambda r: r["seed"])
+            if res:
+                payload["results"][task] = {"trials_run": res, **summarize(task, res)}
+        payload["status"] = status
+        payload["finished_trials"] = sum(len(r) for r in finished.values())
+        payload["planned_trials"] = total
+        if payload["finished_trials"]:
+            runner.write_json(json_file, payload)
+    table = format_table(payload["results"])
+    return payload, f"{table}\n\nwrote {json_file} and *_trial*.csv/.png/.html in {out}"

@@ -192,6 +192,13 @@ def validate_scenario(s: PlugScenario) -> None:
     for name in ("socket_xyz", "socket_jitter"):
         if len(getattr(s, name)) != 3:
             raise ValueError(f"{name} = {getattr(s, name)}; allowed: 3 numbers [m]")
+    for axis, value, (lo, hi) in zip(
+        "xyz", s.socket_xyz, ((0.25, 0.6), (-0.2, 0.2), (0.3, 0.75)), strict=True
+    ):
+        if not lo <= value <= hi:
+            raise ValueError(
+                f"socket_xyz {axis} = {value}; allowed: {lo} to {hi} m (in front of the robot, in reach)"
+            )
     if not all(0 <= v <= 0.05 for v in s.socket_jitter):
         raise ValueError(f"socket_jitter = {s.socket_jitter}; allowed: 0 to 0.05 m each")
     if s.plant.mode != "tendon":
