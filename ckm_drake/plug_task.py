@@ -78,8 +78,8 @@ class TaskState:
     good_frames: int = 0
     last_seen: float = -np.inf
     reason: str = ""
-    error: tuple = (np.nan, np.nan, np.nan)
-    """The feature error [du px, dv px, dZ m] of the last measurement used."""
+    error: tuple = (np.nan,) * 5
+    """The align errors of the last measurement used: [du px, dv px, dZ m, axis rad, roll rad]."""
     X_WC0: tuple = ()  # noqa: N815 - monogram notation
     """The camera's estimated pose (4 x 4, flattened) when the stroke or the retreat began: the straight
     line they follow starts there."""
@@ -177,7 +177,7 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
             and abs(e[4]) < config.align_tolerance_angle
         )
         good = state.good_frames + 1 if ok else 0
-        state = dataclasses.replace(state, normal_W=tuple(normal), good_frames=good, error=tuple(e[:3]))
+        state = dataclasses.replace(state, normal_W=tuple(normal), good_frames=good, error=tuple(e))
         if good >= config.align_frames:
             return go(Phase.STROKE, X_WC0=tuple(X_WC.ravel())), still
         return state, twist

@@ -28,8 +28,9 @@ class PlugTaskSequencer(LeafSystem):
 
     ``target``: the TargetTracker's measurement. ``X_WT``: the tip pose the robot estimates (from its
     sliders). ``V_C``: the camera's twist [v; omega] in the camera frame [m/s, rad/s]. ``valve``: 1 closes
-    the gripper. ``phase``: the Phase number. ``feature_error``: [du, dv px, dZ m] in the align phase (NaN
-    before). ``task_state``: the whole TaskState (phase, its start, the reason of a failure).
+    the gripper. ``phase``: the Phase number. ``feature_error``: [du, dv px, dZ m, axis angle, roll rad]
+    in the align phase (NaN before). ``task_state``: the whole TaskState (phase, its start, the reason of
+    a failure).
     """
 
     def __init__(self, config: PlugTaskConfig, X_TC: RigidTransform, period: float, offset: float = 3e-4):
@@ -47,7 +48,7 @@ class PlugTaskSequencer(LeafSystem):
             "phase", 1, lambda c, o: o.SetFromVector([int(self.task_state(c).phase)])
         )
         self.DeclareVectorOutputPort(
-            "feature_error", 3, lambda c, o: o.SetFromVector(self.task_state(c).error)
+            "feature_error", 5, lambda c, o: o.SetFromVector(self.task_state(c).error)
         )
         self.DeclareStateOutputPort("task_state", self._state)
 

@@ -148,7 +148,8 @@ def task_config(scenario: PlugScenario, task: str) -> PlugTaskConfig:
 def log_inputs() -> list[runner.LogInput]:
     return [
         runner.LogInput("phase", ["phase"]),
-        runner.LogInput("feature_error", ["du_px", "dv_px", "dz_m"]),
+        runner.LogInput("feature_error", ["du_px", "dv_px", "dz_m", "axis_rad", "roll_rad"]),
+        runner.LogInput("saturated", ["saturated"]),
         runner.LogInput("V_C", ["vx", "vy", "vz", "wx", "wy", "wz"]),
         runner.LogInput("valve", ["valve"]),
         runner.LogInput("grasp", ["grasp"]),
@@ -202,6 +203,7 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
         task=Task.GEOMETRIC, X_TE=X_TC(s).GetAsMatrix4(), config=ResolvedRateConfig(task=Task.GEOMETRIC),
     )  # fmt: skip
     builder.Connect(to_base.GetOutputPort("V_WC"), vk.GetInputPort("task_velocity"))
+    saturated = vk.GetOutputPort("saturated")
     builder.Connect(sequencer.GetOutputPort("valve"), station.GetInputPort("gripper.valve"))
     for port in ("phase", "task_state", "valve"):
         builder.ExportOutput(sequencer.GetOutputPort(port), port)
@@ -212,6 +214,7 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
         logger = builder.AddNamedSystem("log.frames", runner.FrameLogger(log_inputs(), frame, 4e-4, sink))
         for port in ("phase", "feature_error", "V_C", "valve"):
             builder.Connect(sequencer.GetOutputPort(port), logger.GetInputPort(port))
+        builder.Connect(saturated, logger.GetInputPort("saturated"))
         for name in ("grasp", "insertion_depth"):
             source = (
                 station.GetOutputPort(f"truth.{name}")
