@@ -3,13 +3,15 @@ and the laser-dot detector's time per 640 x 480 frame.
 
 Run: .venv/bin/python bench/perception.py [--onnx MODEL.onnx] [--darknet MODEL.cfg] [--classes NAMES.txt]
 
-No trained YOLO model ships with the project (none can be downloaded here). Without --onnx / --darknet
-the YOLO figures are for stand-in networks of one 1x1 convolution built on the spot: they time the
-runtime's own work (letterbox, inference call, decode, NMS), not a real detector.
+The shipped socket/plug detector (ckm_drake/models/socket_plug/model.onnx, when there) is timed per 640 x 480
+frame through the project's runtime (letterbox, onnxruntime, decode, NMS): median and p99. Beside it, the
+stand-in networks of one 1x1 convolution built on the spot time the runtime's own work alone, at 320 and
+640 (or --onnx / --darknet: a model of your own at both sizes).
 """
 
 import argparse
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -89,6 +91,23 @@ def main() -> None:
     frame = np.clip(frame * (1 - g) + np.array([255, 40, 30]) * g, 0, 255).astype(np.uint8)
     laser = median_ms(lambda: detect_laser_dot(frame), 50)
     print(f"laser-dot detector, 640 x 480:                {laser:7.1f} ms median")
+    shipped = Path(__file__).parent.parent / "ckm_drake" / "models" / "socket_plug" / "model.onnx"
+    if shipped.exists():
+        import json
+
+        meta = json.loads(shipped.with_suffix(".json").read_text())
+        model = YoloModel(shipped, meta["classes"], input_size=meta["input_size"], score_threshold=0.4)
+        for _ in range(10):
+            model.detect(frame)
+        times = []
+        for _ in range(300):
+            start = time.perf_counter()
+            model.detect(frame)
+            times.append(time.perf_counter() - start)
+        print(
+            f"YOLO shipped detector at {meta['input_size']} (onnxruntime): {1e3 * np.median(times):5.1f} ms "
+            f"median, {1e3 * np.percentile(times, 99):5.1f} ms p99 per 640 x 480 frame (target <= 15 ms)"
+        )
     names = Path(args.classes).read_text().split() if args.classes else ["socket", "plug"]
     with tempfile.TemporaryDirectory() as tmp:
         for size in (320, 640):
