@@ -3,7 +3,8 @@
 Phases: settle (the robot reaches its start), detect (hold still, find the target, measure the wall's normal
 from the depth image), align (IBVS on the tracking point with Z, eq. 28-30 for a point with its depth,
 turning the gripper's axis onto the wall's normal and, plug-in, the blades onto the slots), stroke (along
-the socket's axis, open loop: the camera is too close to see), grip (the valve closes, unplug, or opens,
+the socket's axis: servoed onto the axis while the camera sees the target, then along a straight line
+from the last correction, blind, as the blades hide the slots), grip (the valve closes, unplug, or opens,
 plug-in), retreat (back along the axis), done. A missing detection holds still; one missing longer than
 ``lost_timeout`` ends the trial, as does any phase longer than ``phase_timeout``.
 
@@ -62,6 +63,8 @@ class PlugTaskConfig:
     align_tolerance_angle: float = np.radians(1.0)
     frame_age: float = 0.1
     """A measurement older than this is not used [s]."""
+    blind_standoff: float = 0.012
+    """Closer than this the blades hide the slots: the stroke's last part follows its line blind [m]."""
     line_gain: float = 3.0
     """Gain pulling the stroke and the retreat back onto their straight line [1/s]."""
 
@@ -81,8 +84,10 @@ class TaskState:
     error: tuple = (np.nan,) * 5
     """The align errors of the last measurement used: [du px, dv px, dZ m, axis rad, roll rad]."""
     X_WC0: tuple = ()  # noqa: N815 - monogram notation
-    """The camera's estimated pose (4 x 4, flattened) when the stroke or the retreat began: the straight
-    line they follow starts there."""
+    """The camera's estimated pose (4 x 4, flattened) where the straight line of the stroke (from its last
+    visual correction) or of the retreat starts, ..."""
+    line_since: float = 0.0
+    """... and when [s]."""
 
 
 def initial_state(config: PlugTaskConfig) -> TaskState:
@@ -100,11 +105,14 @@ def _wrap(angle: float) -> float:
     return float((angle + np.pi / 2) % np.pi - np.pi / 2)  # the slots' line has no direction: modulo pi
 
 
-def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, normal_W: np.ndarray):
-    """The camera twist [v; omega] (camera frame) of the align phase and its errors (du, dv, dZ, axis
-    angle, roll)."""
+def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, normal_W: np.ndarray,
+                standoff: float | None = None, approach_speed: float = 0.0):  # fmt: skip
+    """The camera twist [v; omega] (camera frame) that brings the jaws onto the socket's axis ``standoff``
+    before their final pose (default: the align phase's), and its errors (du, dv, dZ, axis angle, roll).
+    ``approach_speed`` [m/s] feeds forward a motion along the axis (the stroke's, while the camera still sees
+    the target)."""
     intr = config.intrinsics
-    s_goal, z_goal = desired_features(config, config.standoff)
+    s_goal, z_goal = desired_features(config, config.standoff if standoff is None else standoff)
     a = config.X_CG[:3, 2]  # the gripper's axis in the camera frame
     goal = R_WC.T @ -normal_W  # into the wall
     omega = config.angular_gain * np.cross(a, goal)
@@ -126,6 +134,7 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     speed = np.linalg.norm(v)
     if speed > config.max_speed:
         v *= config.max_speed / speed
+    v = v + approach_speed * goal
     errors = (m.pixel[0] - s_goal[0], m.pixel[1] - s_goal[1], Z - z_goal, axis_error, roll_error)
     return np.concatenate([v, omega]), errors
 
@@ -179,20 +188,27 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
         good = state.good_frames + 1 if ok else 0
         state = dataclasses.replace(state, normal_W=tuple(normal), good_frames=good, error=tuple(e))
         if good >= config.align_frames:
-            return go(Phase.STROKE, X_WC0=tuple(X_WC.ravel())), still
+            return go(Phase.STROKE, X_WC0=tuple(X_WC.ravel()), line_since=t), still
         return state, twist
     axis_W = -np.array(state.normal_W)  # into the wall
     if state.phase is Phase.STROKE:
-        if elapsed >= config.stroke / config.stroke_speed:
+        standoff = config.standoff - config.stroke_speed * elapsed
+        if standoff <= config.standoff - config.stroke:
             return go(Phase.GRIP, valve=1.0 - state.valve), still
-        return state, line_twist(config, state, X_WC, axis_W, config.stroke_speed, elapsed)
+        if fresh and standoff > config.blind_standoff:  # still seen: servo onto the axis as it closes in
+            twist, e = align_twist(config, m, R_WC, -axis_W, standoff, config.stroke_speed)
+            state = dataclasses.replace(state, X_WC0=tuple(X_WC.ravel()), line_since=t, error=tuple(e))
+            return state, twist
+        return state, line_twist(config, state, X_WC, axis_W, config.stroke_speed, t - state.line_since)
     if state.phase is Phase.GRIP:
-        return (go(Phase.RETREAT, X_WC0=tuple(X_WC.ravel())) if elapsed >= config.grip_wait else state), still
+        if elapsed < config.grip_wait:
+            return state, still
+        return go(Phase.RETREAT, X_WC0=tuple(X_WC.ravel()), line_since=t), still
     # RETREAT
     speed = 2 * config.stroke_speed
     if elapsed >= config.retreat / speed:
         return go(Phase.DONE), still
-    return state, line_twist(config, state, X_WC, axis_W, -speed, elapsed)
+    return state, line_twist(config, state, X_WC, axis_W, -speed, t - state.line_since)
 
 
 def line_twist(config: PlugTaskConfig, state: TaskState, X_WC, axis_W, speed: float, elapsed: float):
