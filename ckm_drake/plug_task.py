@@ -109,10 +109,13 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
                 standoff: float | None = None, approach_speed: float = 0.0):  # fmt: skip
     """The camera twist [v; omega] (camera frame) that brings the jaws onto the socket's axis ``standoff``
     before their final pose (default: the align phase's), and its errors (du, dv, dZ, axis angle, roll).
-    ``approach_speed`` [m/s] feeds forward a motion along the axis (the stroke's, while the camera still sees
-    the target)."""
+    ``approach_speed`` [m/s]: the standoff closes at this speed (the stroke's, while the camera still sees
+    the target), and the goal's rates are fed forward (ds*/dt of eq. 28)."""
     intr = config.intrinsics
-    s_goal, z_goal = desired_features(config, config.standoff if standoff is None else standoff)
+    standoff = config.standoff if standoff is None else standoff
+    s_goal, z_goal = desired_features(config, standoff)
+    s_next, z_next = desired_features(config, standoff - approach_speed * 0.01)
+    rate = (np.array([*(s_next - s_goal) / [intr.fx, intr.fy], z_next - z_goal])) / 0.01
     a = config.X_CG[:3, 2]  # the gripper's axis in the camera frame
     goal = R_WC.T @ -normal_W  # into the wall
     omega = config.angular_gain * np.cross(a, goal)
@@ -125,7 +128,7 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     x, y = (m.pixel[0] - intr.cx) / intr.fx, (m.pixel[1] - intr.cy) / intr.fy
     xs, ys = (s_goal[0] - intr.cx) / intr.fx, (s_goal[1] - intr.cy) / intr.fy
     Z, lam = m.depth, config.gain
-    xd, yd, zd = -lam * (x - xs), -lam * (y - ys), -lam * (Z - z_goal)
+    xd, yd, zd = -lam * (x - xs) + rate[0], -lam * (y - ys) + rate[1], -lam * (Z - z_goal) + rate[2]
     wx, wy, wz = omega
     vz = -zd - y * Z * wx + x * Z * wy
     vx = Z * (x * vz / Z + x * y * wx - (1 + x * x) * wy + y * wz - xd)
@@ -134,7 +137,6 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     speed = np.linalg.norm(v)
     if speed > config.max_speed:
         v *= config.max_speed / speed
-    v = v + approach_speed * goal
     errors = (m.pixel[0] - s_goal[0], m.pixel[1] - s_goal[1], Z - z_goal, axis_error, roll_error)
     return np.concatenate([v, omega]), errors
 

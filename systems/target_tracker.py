@@ -1,5 +1,8 @@
 """The eye-in-hand tracking point (the paper's second step after YOLO), its depth and the wall's normal."""
 
+import dataclasses
+
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
@@ -8,6 +11,7 @@ from ckm_drake.images import image_to_rgb
 from ckm_drake.params import require_positive
 from ckm_drake.servo import CameraIntrinsics
 from ckm_drake.target_measurement import TargetMeasurement, measure_target
+from ckm_drake.yolo import Detection
 from systems.yolo_detector import DetectionResult
 
 
@@ -28,15 +32,20 @@ class TargetTracker(LeafSystem):
     ``detections``: the YoloDetector's (with the image time they belong to). ``depth_image``: the aligned
     depth [m], 0 where there is none; unconnected, depth comes from the features' size. ``target``: a
     TargetMeasurement, not valid when there is no detection.
+
+    A socket that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
+    the jaws) is still tracked by its slots, searched for inside the last frame's box grown by a third,
+    for up to ``coast`` seconds after the last detection.
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,
-                 offset: float = 2e-4):  # fmt: skip
+                 offset: float = 2e-4, coast: float = 1.0):  # fmt: skip
         super().__init__()
         require_positive("period", period, "s")
         if target not in ("socket", "plug"):
             raise ValueError(f"target = {target!r}; allowed: 'socket', 'plug'")
         self._intrinsics, self._target, self._plug_width = intrinsics, target, plug_width
+        self._coast = coast
         self._rgb = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._detections = self.DeclareAbstractInputPort("detections", AbstractValue.Make(DetectionResult()))
@@ -52,6 +61,13 @@ class TargetTracker(LeafSystem):
             default=None,
         )
         measurement = TargetMeasurement(time=result.image_time)
+        last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
+        coasting = best is None and self._target == "socket" and last.valid
+        coasting = coasting and result.image_time - last.time <= self._coast and np.isfinite(last.roll)
+        if coasting:  # YOLO missed it: the slots, near where they were, carry the track
+            x0, y0, x1, y1 = last.box
+            w, h = (x1 - x0) / 3, (y1 - y0) / 3
+            best = Detection(np.array([x0 - w, y0 - h, x1 + w, y1 + h]), -1, "socket", 0.0)
         if best is not None:
             image = self._rgb.Eval(context)
             depth = self._depth.Eval(context).data[:, :, 0] if self._depth.HasValue(context) else None
@@ -64,4 +80,10 @@ class TargetTracker(LeafSystem):
                 self._target,
                 self._plug_width,
             )
+            if coasting:
+                if np.isfinite(measurement.roll):  # the slots were found: the last box, moved with them
+                    box = np.asarray(last.box, float) + np.tile(measurement.pixel - last.pixel, 2)
+                    measurement = dataclasses.replace(measurement, box=box)
+                else:
+                    measurement = TargetMeasurement(time=result.image_time)
         state.get_mutable_abstract_state(self._state).set_value(measurement)

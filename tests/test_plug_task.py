@@ -93,35 +93,30 @@ def test_the_align_servo_brings_the_jaws_onto_the_socket_axis(task):
 
 def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None):
     """Steps the task at 30 Hz, the camera moved by the commanded twist (``seen(t)``: whether the target is
-    detected; ``kick``: a sideways shift [m] of the camera 10 frames into the stroke, as a drift of the
-    robot would); returns the phases visited with their start times, the final state and the camera's
-    largest distance from the stroke's line in its last second."""
+    detected; ``kick``: (time [s], shift [m]): the camera shoved sideways then, as a drift of the robot
+    would); returns the phases visited with their start times, the final state and the jaws' position in
+    the receptacle's frame when the grip began."""
     X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
     X_WC = RigidTransform()
-    state, visited, stroke_frames, off_line = initial_state(c), [], 0, []
+    X_CG = RigidTransform(c.X_CG)
+    state, visited, p_RG = initial_state(c), [], None
     for k in range(int(seconds * 30)):
         t = k / 30
         m = measure(X_WC, X_WR, t) if seen(t) else TargetMeasurement(time=t)
-        before = state.phase
         state, V = step(c, state, t, m, X_WC.GetAsMatrix4())
         if not visited or visited[-1][0] is not state.phase:
             visited.append((state.phase, t))
-        if before is state.phase is Phase.STROKE:
-            stroke_frames += 1
-            if kick is not None and stroke_frames == 10:
-                X_WC = RigidTransform(kick) @ X_WC
-            if t - dict(visited)[Phase.STROKE] > c.stroke / c.stroke_speed - 1.0:
-                d = X_WC.translation() - np.reshape(state.X_WC0, (4, 4))[:3, 3]
-                off_line.append(np.linalg.norm(d[:2]))  # the line: along W's z, the socket's axis here
+            if state.phase is Phase.GRIP:
+                p_RG = (X_WR.inverse() @ X_WC @ X_CG).translation()
+        if kick is not None and abs(t - kick[0]) < 1e-9:
+            X_WC = RigidTransform(kick[1]) @ X_WC
         X_WC = twist_exp(X_WC, V, 1 / 30)
-    return visited, state, max(off_line, default=np.nan)
+    return visited, state, p_RG
 
 
-def test_the_phases_run_in_order_and_the_valve_switches_once():
-    # The camera does not move here: align ends when the goal is where the target already is.
-    c = config("unplug", align_tolerance_px=1e3, align_tolerance_z=1.0, align_tolerance_angle=np.pi)
-    visited, state, off_line = run_phases(c, lambda t: True)
-    assert off_line < 1e-6  # the stroke runs straight along the socket's axis
+def test_the_phases_run_in_order_and_the_stroke_ends_on_the_axis():
+    c = config("unplug", stroke=0.07)
+    visited, state, p_RG = run_phases(c, lambda t: True)
     phases = [p for p, _ in visited]
     assert phases == [
         Phase.SETTLE,
@@ -139,12 +134,26 @@ def test_the_phases_run_in_order_and_the_valve_switches_once():
         c.retreat / (2 * c.stroke_speed), abs=1 / 15
     )
     assert state.valve == 1.0  # unplug: the jaws closed once, at the end of the stroke
+    # The jaws on the socket's axis at their final pose: the target (here R's origin) target_offset ahead.
+    assert np.hypot(*p_RG[:2]) < 1e-4
+    assert p_RG[2] == pytest.approx(c.standoff - c.stroke + c.target_offset, abs=5e-4)
 
 
-def test_the_stroke_pulls_a_drift_back_onto_its_line():
-    c = config("plugin", align_tolerance_px=1e3, align_tolerance_z=1.0, align_tolerance_angle=np.pi)
-    _, _, off_line = run_phases(c, lambda t: True, kick=[0.002, -0.001, 0.0])
-    assert off_line < 1e-5  # 2.2 mm off, back within 10 um by the stroke's last second
+def test_a_blind_stroke_pulls_a_drift_back_onto_its_line():
+    """Aligned, then seen only in the stroke's first second: a 2.2 mm shove in the blind part is undone."""
+    c = config("plugin", align_frames=10)
+    seen_until = []
+
+    def seen(t):
+        return not seen_until or t < seen_until[0]
+
+    visited, state, _ = run_phases(c, lambda t: True, seconds=8.0)
+    stroke_start = dict(visited)[Phase.STROKE]
+    seen_until.append(stroke_start + 1.0)
+    _, _, p_blind = run_phases(c, seen, kick=(round((stroke_start + 3.0) * 30) / 30, [0.002, -0.001, 0.0]))
+    _, _, p_seen = run_phases(c, lambda t: True)
+    assert np.hypot(*p_seen[:2]) < 1e-4
+    assert np.hypot(*(p_blind[:2] - p_seen[:2])) < 2e-4  # back on the line within 0.2 mm
 
 
 def test_a_lost_detection_holds_then_ends_the_trial():

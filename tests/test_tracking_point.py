@@ -51,3 +51,43 @@ def test_no_slots_in_a_plain_patch():
     assert find_slots(rgb, [10, 10, 90, 90]) is None
     rgb[40:60, 45:48] = 20  # one dark bar is not a pair
     assert find_slots(rgb, [10, 10, 90, 90]) is None
+
+
+def test_the_tracker_keeps_a_socket_by_its_slots_when_yolo_misses_it():
+    """Frame 1: YOLO's box and the slots. Frame 2: no box, the slots 6 px to the right: still tracked, the
+    box moved with them. Frame 3: no box, no slots: lost."""
+    import cv2
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from ckm_drake.images import rgb_to_image
+    from ckm_drake.servo import CameraIntrinsics
+    from ckm_drake.yolo import Detection
+    from systems.target_tracker import TargetTracker
+    from systems.yolo_detector import DetectionResult
+
+    def face(shift: int, slots: bool = True) -> np.ndarray:
+        rgb = np.full((480, 640, 3), 200, np.uint8)
+        cv2.rectangle(rgb, (250 + shift, 180), (390 + shift, 340), (235, 232, 225), -1)
+        if slots:
+            for x in (285, 345):  # two slots 60 px apart, 8 x 40 px
+                cv2.rectangle(rgb, (x + shift, 240), (x + 8 + shift, 280), (15, 15, 15), -1)
+        return rgb
+
+    builder = DiagramBuilder()
+    tracker = builder.AddSystem(TargetTracker(CameraIntrinsics(), "socket", 0.032, period=0.1, offset=0.0))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = tracker.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    box = Detection(np.array([250.0, 180.0, 390.0, 340.0]), 0, "socket", 0.9)
+    frames = [(face(0), (box,)), (face(6), ()), (face(6, slots=False), ())]
+    found = []
+    for k, (rgb, detections) in enumerate(frames):
+        tracker.GetInputPort("rgb_image").FixValue(context, rgb_to_image(rgb))
+        tracker.GetInputPort("detections").FixValue(context, DetectionResult(detections, 0.1 * k))
+        simulator.AdvanceTo(0.1 * k + 0.05)
+        found.append(tracker.GetOutputPort("target").Eval(context))
+    assert found[0].valid and found[1].valid and not found[2].valid
+    assert found[1].pixel - found[0].pixel == pytest.approx([6.0, 0.0], abs=0.05)
+    assert found[1].box - found[0].box == pytest.approx([6.0, 0.0, 6.0, 0.0], abs=0.05)
+    assert found[1].depth == pytest.approx(615.0 * 0.0127 / 60.0, rel=0.02)  # from the slots' spacing
