@@ -1,12 +1,12 @@
 """Every setting of the eye-in-hand unplug / plug-in experiment, loaded from YAML and checked first.
 
 Assumptions where the paper is silent (they are settings): a NEMA 1-15 receptacle on a wall in front of
-the robot, facing it (-x), its face 0.43 m ahead of the base axis and 0.52 m up, where the whole stroke
-(standoff to full insertion) stays inside this robot's limits with the jaws level (at 0.50 m up a cable's
-travel limit bends the stroke off its axis); a start with the jaws square to the wall as far in front of it
-as this robot (three 170 mm modules, tip 0.67 m high) reaches there, 0.19 m (the paper started about 0.5 m
-away with its own layout; with the tool level, this robot's workspace is a region about 0.1 m deep); a worn
-power strip's 3 N of retention; the gripper's capture and delay in ``GripperParams``.
+the robot, facing it (-x), its face 0.37 m ahead of the base axis and 0.52 m up. With the jaws level this
+robot's workspace is a region about 0.1 m deep, and the sag under its 0.18 kg of tools takes some of it:
+with the face at 0.41 m or more, the sagged robot reached its cables' travel limits before full insertion
+(measured in simulated trials). The start has the jaws square to the wall as far in front of it as the
+robot reaches there, 0.13 m (the paper started about 0.5 m away with its own layout). A worn power strip's
+3 N of retention; the gripper's capture and delay in ``GripperParams``.
 """
 
 import dataclasses
@@ -56,7 +56,7 @@ class PlugScenario:
     camera: SimCameraConfig = dataclasses.field(default_factory=_camera)
     socket: SocketParams = dataclasses.field(default_factory=SocketParams)
     gripper: GripperParams = dataclasses.field(default_factory=GripperParams)
-    socket_xyz: list[float] = dataclasses.field(default_factory=lambda: [0.43, 0.0, 0.52])
+    socket_xyz: list[float] = dataclasses.field(default_factory=lambda: [0.37, 0.0, 0.52])
     """The receptacle's face centre in the robot's base frame [m]; it faces -x (towards the robot)."""
     socket_jitter: list[float] = dataclasses.field(default_factory=lambda: [0.005, 0.01, 0.01])
     """Per trial, the socket moves uniformly within +/- these along x, y, z [m]."""
