@@ -1,0 +1,43 @@
+"""`ckm plug` end to end on the simulated station: one plug-in trial through the shipped detector, the
+tracker, the sequencer, the camera twist to the base and the tendon plant; what it writes and what the
+closed loop reached (the alignment through the camera alone)."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from ckm_drake.plug_task import Phase
+from diagrams.cli import DEFAULT_MODEL
+
+REASONS = {"", "missed grasp", "jam", "drop", "lost detection"}
+
+
+@pytest.mark.skipif(not DEFAULT_MODEL.exists(), reason=f"no shipped detector at {DEFAULT_MODEL}")
+def test_a_plugin_trial_aligns_through_the_camera_and_reports_its_outcome(run_cli, tmp_path):
+    status, out, err = run_cli(
+        "plug", "--task", "plugin", "--trials", "1", "--jobs", "1", "--seed", "3", "--out", str(tmp_path),
+        "--json", str(tmp_path / "plug.json"), "--scenario-text", "{phase_timeout: 12.0, settle: 2.5}",
+    )  # fmt: skip
+    assert status == 0, err
+    payload = json.loads((tmp_path / "plug.json").read_text())
+    result = payload["results"]["plugin"]
+    assert result["trials"] == 1 and payload["status"] == "complete"
+    trial = result["trials_run"][0]
+    assert trial["reason"] in REASONS or trial["reason"].startswith("timeout")
+    assert trial["success"] == (trial["reason"] == "")
+    assert "Table 5" in out and "paper" in out
+    with open(tmp_path / "plugin_trial1.csv") as f:
+        rows = list(csv.DictReader(f))
+    phase = np.array([float(r["phase"]) for r in rows])
+    visited = [int(p) for k, p in enumerate(phase) if k == 0 or p != phase[k - 1]]
+    assert visited[:3] == [Phase.SETTLE, Phase.DETECT, Phase.ALIGN]  # in order, none skipped
+    if (
+        Phase.STROKE in visited
+    ):  # aligned: the tracking point within tolerance of its goal, through the camera
+        k = int(np.argmax(phase == Phase.STROKE))
+        du, dv = float(rows[k]["du_px"]), float(rows[k]["dv_px"])
+        assert np.hypot(du, dv) < 1.5 + 0.5
+    else:
+        assert trial["reason"] in ("lost detection", "timeout (detect)", "timeout (align)")
