@@ -225,7 +225,19 @@ def test_shipped_detector_finds_a_rendered_socket(tmp_path):
             du, dv = np.abs(features.pixels[0] - [u, v])
             assert du < half_w and dv < half_h, (features.pixels, u, v)
             found += 1
-    assert found >= 2
+    assert found == 3
+
+
+def test_the_shipped_model_is_the_one_its_metadata_describes():
+    from diagrams.cli import DEFAULT_MODEL
+    from diagrams.detector_training import sha256
+
+    meta = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())
+    assert sha256(DEFAULT_MODEL) == meta["onnx_sha256"]
+    assert sha256(DEFAULT_MODEL.with_suffix(".pt")) == meta["pt_sha256"]  # the weights to fine-tune from
+    assert meta["classes"] == ["socket", "plug"] and meta["input_size"] == 320
+    held_out = meta["held_out"]["test_seed2_600"]["classes"]
+    assert set(held_out) == {"socket", "plug"} and held_out["socket"]["truths"] > 1000
 
 
 def test_frames_from_a_video_for_labelling(run_cli, tmp_path):
