@@ -26,7 +26,8 @@ class TargetMeasurement:
     depth: float = np.nan
     """Z of the tracking point in the camera frame [m]."""
     depth_source: str = ""
-    """'depth' (the depth image), 'slots' (the slots' spacing) or 'box' (the plug's width)."""
+    """'depth' (the depth image), 'wall' (the wall plane around a plug), 'slots' (the slots' spacing) or
+    'box' (the plug's width)."""
     roll: float = np.nan
     """The slots' line against the image's x axis [rad] (NaN when the slots are not seen)."""
     normal: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
@@ -53,6 +54,11 @@ def box_depth(depth: np.ndarray, box, min_pixels: int = 30) -> float:
 def wall_normal(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200) -> np.ndarray:
     """Unit normal (towards the camera) of a plane fitted to the valid depth in a ring around ``box`` (the
     box grown by 60 %, the box itself left out), NaN with fewer than ``min_points``."""
+    return wall_plane(depth, intrinsics, box, min_points)[0]
+
+
+def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200):
+    """(unit normal towards the camera, a point on the plane) [camera frame, m], as :func:`wall_normal`."""
     h, w = depth.shape
     X0, Y0, X1, Y1 = _grow(box, 0.6, w, h)
     x0, y0, x1, y1 = _grow(box, 0.05, w, h)
@@ -60,23 +66,34 @@ def wall_normal(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points
     z = depth[Y0:Y1, X0:X1]
     ring = (z > 0) & ~((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
     if ring.sum() < min_points:
-        return np.full(3, np.nan)
+        return np.full(3, np.nan), np.full(3, np.nan)
     z = z[ring].astype(float)
     points = np.stack(
         [(u[ring] - intrinsics.cx) / intrinsics.fx * z, (v[ring] - intrinsics.cy) / intrinsics.fy * z, z], 1
     )
-    centred = points - np.median(points, 0)
     for _ in range(2):  # a least-squares plane, then again without the points far off it (the plug's edge)
-        normal = np.linalg.svd(centred, full_matrices=False)[2][2]
-        keep = np.abs(centred @ normal) < 3 * np.std(centred @ normal) + 1e-4
-        centred = centred[keep] - centred[keep].mean(0)
-    normal = np.linalg.svd(centred, full_matrices=False)[2][2]
-    return -normal if normal[2] > 0 else normal
+        centre = points.mean(0)
+        normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
+        off = (points - centre) @ normal
+        points = points[np.abs(off) < 3 * np.std(off) + 1e-4]
+    centre = points.mean(0)
+    normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
+    return (-normal if normal[2] > 0 else normal), centre
+
+
+def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
+    """Z where the pixel's ray meets the plane (normal, point) [m]."""
+    ray = np.array(
+        [(pixel[0] - intrinsics.cx) / intrinsics.fx, (pixel[1] - intrinsics.cy) / intrinsics.fy, 1.0]
+    )
+    return float((normal @ point) / (normal @ ray))
 
 
 def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: float, target: str,
-                   plug_width: float) -> TargetMeasurement:  # fmt: skip
-    """The measurement for one frame, from the best detection of the target's class (or None)."""
+                   plug_width: float, plug_proud: float = 0.030) -> TargetMeasurement:  # fmt: skip
+    """The measurement for one frame, from the best detection of the target's class (or None). A plug's
+    depth is its back face's: ``plug_proud`` [m] in front of the wall plate around it, where the wall is
+    measured; else the depth image inside its box, else its width."""
     if detection is None:
         return TargetMeasurement(time=time)
     box = np.asarray(detection.box, float)
@@ -86,12 +103,14 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
         if slots is not None:
             pixel, roll = slots.point, slots.angle
             z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
+    normal, point = wall_plane(depth, intrinsics, box) if depth is not None else (np.full(3, np.nan),) * 2
     z_depth = box_depth(depth, box) if depth is not None else np.nan
-    if np.isfinite(z_depth):
+    if target == "plug" and np.all(np.isfinite(normal)):
+        z, source = plane_depth(normal, point, intrinsics, pixel) - plug_proud * abs(normal[2]), "wall"
+    elif np.isfinite(z_depth):
         z, source = z_depth, "depth"
     elif not np.isfinite(z) and target == "plug":
         z, source = intrinsics.fx * plug_width / max(box[2] - box[0], 1.0), "box"
-    normal = wall_normal(depth, intrinsics, box) if depth is not None else np.full(3, np.nan)
     return TargetMeasurement(
         valid=bool(np.isfinite(z)), time=time, pixel=np.asarray(pixel, float), depth=float(z),
         depth_source=source, roll=float(roll), normal=normal, box=box, score=float(detection.score),

@@ -7,7 +7,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from ckm_drake.plug_task import Phase, PlugTaskConfig, align_twist, desired_features, initial_state, step
 from ckm_drake.servo import CameraIntrinsics
-from ckm_drake.target_measurement import TargetMeasurement, box_depth, wall_normal
+from ckm_drake.target_measurement import TargetMeasurement, box_depth, plane_depth, wall_normal, wall_plane
 
 INTR = CameraIntrinsics()
 X_TC = RigidTransform(RollPitchYaw(np.radians([0.0, -10.0, 0.0])), [0.035, 0.0, 0.025])
@@ -184,5 +184,7 @@ def test_the_wall_normal_and_depth_come_from_a_tilted_plane():
     normal = wall_normal(depth, INTR, box)
     assert np.degrees(np.arccos(normal @ n_true)) < 0.3
     assert box_depth(depth, box) == pytest.approx(z[240, 320], abs=1e-3)
+    n, point = wall_plane(depth, INTR, box)
+    assert plane_depth(n, point, INTR, (320.0, 240.0)) == pytest.approx(z[240, 320], abs=2e-4)
     depth[:] = 0  # nothing in range
     assert np.isnan(wall_normal(depth, INTR, box)).all() and np.isnan(box_depth(depth, box))
