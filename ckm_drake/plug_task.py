@@ -63,6 +63,8 @@ class PlugTaskConfig:
     align_tolerance_angle: float = np.radians(1.0)
     frame_age: float = 0.1
     """A measurement older than this is not used [s]."""
+    stroke_gain: float = 4.0
+    """IBVS gain while the stroke closes in [1/s]: its goal moves, and a slower loop lags it."""
     blind_standoff: float = 0.012
     """Closer than this the blades hide the slots: the stroke's last part follows its line blind [m]."""
     line_gain: float = 3.0
@@ -127,7 +129,7 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
         omega = omega + config.angular_gain * roll_error * a
     x, y = (m.pixel[0] - intr.cx) / intr.fx, (m.pixel[1] - intr.cy) / intr.fy
     xs, ys = (s_goal[0] - intr.cx) / intr.fx, (s_goal[1] - intr.cy) / intr.fy
-    Z, lam = m.depth, config.gain
+    Z, lam = m.depth, (config.stroke_gain if approach_speed else config.gain)
     xd, yd, zd = -lam * (x - xs) + rate[0], -lam * (y - ys) + rate[1], -lam * (Z - z_goal) + rate[2]
     wx, wy, wz = omega
     vz = -zd - y * Z * wx + x * Z * wy

@@ -10,6 +10,7 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 from ckm_drake.images import image_to_rgb
 from ckm_drake.params import require_positive
 from ckm_drake.servo import CameraIntrinsics
+from ckm_drake.socket_plug import BLADE_SPACING
 from ckm_drake.target_measurement import TargetMeasurement, measure_target
 from ckm_drake.yolo import Detection
 from systems.yolo_detector import DetectionResult
@@ -33,25 +34,46 @@ class TargetTracker(LeafSystem):
     depth [m], 0 where there is none; unconnected, depth comes from the features' size. ``target``: a
     TargetMeasurement, not valid when there is no detection.
 
+    ``mask``: an optional (H, W) bool image of what the camera sees of the robot's own tool (the plug in the
+    jaws, which rides with the camera): painted over with the box's median colour before the slots are
+    searched for, so that a slot next to it does not merge with its dark silhouette.
+
     A socket that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
     the jaws) is still tracked by its slots, searched for inside the last frame's box grown by a third,
     for up to ``coast`` seconds after the last detection.
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,
-                 offset: float = 2e-4, coast: float = 1.0):  # fmt: skip
+                 offset: float = 2e-4, coast: float = 1.0, mask=None):  # fmt: skip
         super().__init__()
         require_positive("period", period, "s")
         if target not in ("socket", "plug"):
             raise ValueError(f"target = {target!r}; allowed: 'socket', 'plug'")
         self._intrinsics, self._target, self._plug_width = intrinsics, target, plug_width
         self._coast = coast
+        self._mask = None if mask is None else np.asarray(mask, bool)
+        self._clear = None  # distance to the mask [px]
+        if self._mask is not None:
+            import cv2
+
+            self._clear = cv2.distanceTransform((~self._mask).astype(np.uint8), cv2.DIST_L2, 5)
         self._rgb = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._detections = self.DeclareAbstractInputPort("detections", AbstractValue.Make(DetectionResult()))
         self._state = self.DeclareAbstractState(AbstractValue.Make(TargetMeasurement()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("target", self._state)
+
+    def _near_mask(self, m: TargetMeasurement) -> bool:
+        """Whether either slot reaches the mask: a slot cut by it would pull the tracking point."""
+        spacing = self._intrinsics.fx * BLADE_SPACING / m.depth
+        half = 0.5 * spacing * np.array([np.cos(m.roll), np.sin(m.roll)])
+        h, w = self._clear.shape
+        for c in (m.pixel - half, m.pixel + half):
+            x, y = int(np.clip(round(c[0]), 0, w - 1)), int(np.clip(round(c[1]), 0, h - 1))
+            if self._clear[y, x] < 0.4 * spacing:  # a slot is about 0.55 x the spacing long
+                return True
+        return False
 
     def _update(self, context, state) -> None:
         result: DetectionResult = self._detections.Eval(context)
@@ -69,10 +91,15 @@ class TargetTracker(LeafSystem):
             w, h = (x1 - x0) / 3, (y1 - y0) / 3
             best = Detection(np.array([x0 - w, y0 - h, x1 + w, y1 + h]), -1, "socket", 0.0)
         if best is not None:
-            image = self._rgb.Eval(context)
+            rgb = image_to_rgb(self._rgb.Eval(context))
             depth = self._depth.Eval(context).data[:, :, 0] if self._depth.HasValue(context) else None
+            if self._mask is not None and self._mask.shape == rgb.shape[:2]:
+                x0, y0, x1, y1 = np.clip(best.box, 0, [rgb.shape[1], rgb.shape[0]] * 2).astype(int)
+                patch = rgb[y0:y1, x0:x1][~self._mask[y0:y1, x0:x1]]
+                if len(patch):
+                    rgb[self._mask] = np.median(patch, axis=0).astype(np.uint8)
             measurement = measure_target(
-                image_to_rgb(image),
+                rgb,
                 depth,
                 self._intrinsics,
                 best,
@@ -80,7 +107,9 @@ class TargetTracker(LeafSystem):
                 self._target,
                 self._plug_width,
             )
-            if coasting:
+            if self._clear is not None and np.isfinite(measurement.roll) and self._near_mask(measurement):
+                measurement = TargetMeasurement(time=result.image_time)  # a slot half hidden: biased, unused
+            elif coasting:
                 if np.isfinite(measurement.roll):  # the slots were found: the last box, moved with them
                     box = np.asarray(last.box, float) + np.tile(measurement.pixel - last.pixel, 2)
                     measurement = dataclasses.replace(measurement, box=box)

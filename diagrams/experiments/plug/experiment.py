@@ -121,6 +121,32 @@ def draw_trial(scenario: PlugScenario, task: str, seed: int) -> Trial:
     return Trial(task, seed, X_WR, look, held, q)
 
 
+def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6) -> np.ndarray:
+    """Where the camera sees the plug held in the jaws at their nominal grip (it rides with the camera): the
+    projected hull of its body and blades, grown by ``margin_px``."""
+    import cv2
+
+    from ckm_drake.socket_plug import SocketLook, plug_parts
+
+    intr = cam.intrinsics()
+    X_CP = X_TC(scenario).inverse() @ X_TG(scenario) @ X_PH(scenario.socket).inverse()
+    corners = []
+    for part in plug_parts(scenario.socket, SocketLook()):
+        if not part.collide:
+            continue  # the cable stub points away, behind the jaws
+        half = np.array(part.shape.size()) / 2
+        for sign in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T:
+            p_C = X_CP.multiply(part.X.multiply(sign * half))
+            if p_C[2] > 0.005:
+                corners.append(intr.project(p_C))
+    mask = np.zeros((cam.height, cam.width), np.uint8)
+    if corners:
+        hull = cv2.convexHull(np.round(np.array(corners)).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 1)
+        mask = cv2.dilate(mask, np.ones((2 * margin_px + 1,) * 2, np.uint8))
+    return mask.astype(bool)
+
+
 def task_config(scenario: PlugScenario, task: str) -> PlugTaskConfig:
     s = scenario
     return PlugTaskConfig(
@@ -183,8 +209,10 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     detector = builder.AddNamedSystem("camera0.yolo", YoloDetector(model, target, period=frame, offset=1e-4))
     builder.Connect(station.GetOutputPort("camera0.rgb_image"), detector.GetInputPort("rgb_image"))
     builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
+    mask = held_plug_mask(s, cam) if trial.task == "plugin" else None
     tracker = builder.AddNamedSystem(
-        "camera0.tracker", TargetTracker(cam.intrinsics(), target, s.socket.plug_body[0], period=frame)
+        "camera0.tracker",
+        TargetTracker(cam.intrinsics(), target, s.socket.plug_body[0], period=frame, mask=mask),
     )
     builder.Connect(station.GetOutputPort("camera0.rgb_image"), tracker.GetInputPort("rgb_image"))
     if station.HasOutputPort("camera0.depth_image"):
