@@ -3,11 +3,10 @@
 import dataclasses
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_typed
-
 from ckm_drake.params import RobotParams, validate_robot_params
 from ckm_drake.plant import PlantParams
-from diagrams.checks import check_camera, check_fields, check_plant, check_range, check_station, one_line
+from diagrams.checks import check_camera, check_fields, check_plant, check_range, check_station
+from diagrams.scenario_yaml import load_typed
 from diagrams.stations import StationConfig
 from systems.sim_camera import SimCameraConfig
 
@@ -66,16 +65,7 @@ class HeartScenario:
 def load_scenario(path: str | Path | None = None, text: str | None = None) -> HeartScenario:
     """The default scenario, updated from a YAML file and then from YAML text (either may be None), then
     checked (:func:`validate_scenario`). Raises ValueError with one line naming what is wrong."""
-    scenario = HeartScenario()
-    for option, kwargs in (("--scenario", {"filename": path}), ("--scenario-text", {"data": text})):
-        if not next(iter(kwargs.values())):
-            continue
-        try:
-            scenario = yaml_load_typed(
-                schema=HeartScenario, defaults=scenario, **{k: str(v) for k, v in kwargs.items()}
-            )
-        except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields and wrong types alike
-            raise ValueError(f"{option}: {one_line(e)}") from e
+    scenario = load_typed(HeartScenario, path, text)
     validate_scenario(scenario)
     return scenario
 

@@ -13,13 +13,13 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from ckm_drake.params import RobotParams, validate_robot_params
 from ckm_drake.plant import PlantParams
 from ckm_drake.socket_plug import SocketParams
-from diagrams.checks import check_camera, check_fields, check_plant, check_station, one_line
+from diagrams.checks import check_camera, check_fields, check_plant, check_station
+from diagrams.scenario_yaml import load_typed
 from diagrams.stations import StationConfig
 from systems.pneumatic_gripper import GripperParams
 from systems.sim_camera import SimCameraConfig
@@ -119,16 +119,7 @@ class PlugScenario:
 
 def load_scenario(path: str | Path | None = None, text: str | None = None) -> PlugScenario:
     """The default scenario, updated from a YAML file and then from YAML text, then checked."""
-    scenario = PlugScenario()
-    for option, kwargs in (("--scenario", {"filename": path}), ("--scenario-text", {"data": text})):
-        if not next(iter(kwargs.values())):
-            continue
-        try:
-            scenario = yaml_load_typed(
-                schema=PlugScenario, defaults=scenario, **{k: str(v) for k, v in kwargs.items()}
-            )
-        except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields and wrong types alike
-            raise ValueError(f"{option}: {one_line(e)}") from e
+    scenario = load_typed(PlugScenario, path, text)
     validate_scenario(scenario)
     return scenario
 
