@@ -231,6 +231,13 @@ def _heart_scenario(args):
     scenario = load_scenario(args.scenario, args.scenario_text)
     if args.robot is not None:
         scenario.robot = _params(args)
+    _station_shorthands(args, scenario)
+    validate_scenario(scenario)
+    return scenario
+
+
+def _station_shorthands(args, scenario) -> None:
+    """``--hardware --port --camera``: the scenario's station backend, port and camera."""
     if args.hardware:
         if not args.port or not args.camera:
             raise CliError("--hardware needs --port PATH (or 'emulator') and --camera SOURCE")
@@ -239,8 +246,6 @@ def _heart_scenario(args):
         scenario.station.camera = args.camera
     elif args.port or args.camera:
         raise CliError("--port and --camera go with --hardware")
-    validate_scenario(scenario)
-    return scenario
 
 
 def cmd_heart(args) -> None:
@@ -258,13 +263,15 @@ def cmd_heart(args) -> None:
 
 def cmd_plug(args) -> None:
     from diagrams.experiments.plug.experiment import nominal_start, run_plug
-    from diagrams.experiments.plug.scenario import load_scenario
+    from diagrams.experiments.plug.scenario import load_scenario, validate_scenario
 
     if args.scenario is not None:
         existing_file("--scenario", args.scenario)
     scenario = load_scenario(args.scenario, args.scenario_text)
     if args.robot is not None:
         scenario.robot = _params(args)
+    _station_shorthands(args, scenario)
+    validate_scenario(scenario)
     model = existing_file("--model", args.model)
     json_file = _json_file(args)
     writable_dir("--out", args.out)
@@ -533,6 +540,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", help="scenario YAML (default: the PlugScenario's values)")
     p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="the ONNX detector (default: the shipped one)")
+    p.add_argument(
+        "--hardware",
+        action="store_true",
+        help="run on the robot (the wall clock): station.backend 'robot', or 'emulator' with --port emulator",
+    )
+    p.add_argument("--port", help="with --hardware: the Teensy's serial port, or 'emulator' for a dry run")
+    p.add_argument(
+        "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
+    )
     p = add("emulate-teensy", cmd_emulate_teensy, "a Teensy emulator on a pty; prints the path to open")
     p.add_argument(
         "--link", default="/tmp/ckm-teensy", help="symlink to the live pty (default /tmp/ckm-teensy)"

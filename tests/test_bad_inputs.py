@@ -46,6 +46,8 @@ BAD = [
         "--record /dev/null/x.html: its folder /dev/null: exists and is not",
     ),
     (["plug", "--task", "dance"], "argument --task: invalid choice: 'dance'"),
+    (["plug", "--model", "/etc/hostname", "--hardware"], "--hardware needs --port PATH"),
+    (["plug", "--model", "/etc/hostname", "--port", "emulator"], "--port and --camera go with --hardware"),
     (["plug", "--trials", "0"], "argument --trials: 0; allowed: 1-1000"),
     (["plug", "--jobs", "0"], "argument --jobs: 0; allowed: 1-64"),
     (["plug", "--model", "/no/model.onnx"], "--model /no/model.onnx: no such file"),

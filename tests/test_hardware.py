@@ -656,3 +656,24 @@ def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
     payload = json.loads((tmp_path / "heart.json").read_text())
     assert payload["status"].startswith("interrupted") and payload["planned_runs"] == 4
     assert payload["finished_runs"] < 4
+
+
+def test_plug_dry_run_against_the_emulator(tmp_path):
+    """`ckm plug --hardware` on the emulator with a video that shows no socket: the robot is enabled for
+    the trial, the valve (closed on the plug, plug-in) rides on every set-point frame, the trial ends as a
+    lost detection (or the detect phase's timeout), the robot is disabled and the JSON written."""
+    video = _video(tmp_path)
+    r = subprocess.run(
+        [sys.executable, "-m", "diagrams.cli", "plug", "--hardware", "--port", "emulator", "--camera",
+         str(video), "--task", "plugin", "--trials", "1", "--out", str(tmp_path), "--json",
+         "--scenario-text", "{settle: 1.0, lost_timeout: 0.5, phase_timeout: 2.0}"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    trial = json.loads(r.stdout)["results"]["plugin"]["trials_run"][0]
+    assert trial["success"] is False and trial["reason"] in ("lost detection", "timeout (detect)")
+    assert trial["insertion_depth_mm"] is None  # nothing on the robot measures it
+    log = (tmp_path / "teensy.log").read_text()
+    setpoints = [line for line in log.splitlines() if "SETPOINT" in line]
+    assert len(setpoints) > 20 and all(line.rstrip().endswith("True") for line in setpoints[:20])
+    assert log.rfind("DISABLE") > log.rfind("SETPOINT")  # disabled after the last set-point

@@ -7,6 +7,7 @@ IBVS, stroke, valve) -> camera twist to the base (eq. 32-34, with the slider-bas
 shared actuation chain -> the station. The gripper's valve rides on the set-point frame.
 """
 
+import contextlib
 import dataclasses
 import json
 import time
@@ -29,6 +30,7 @@ from diagrams.experiments.plug.report import format_table, plot_trial, scenario_
 from diagrams.experiments.plug.scenario import PlugScenario
 from diagrams.experiments.plug.scene import R_PH, X_PH, PlugScene
 from diagrams.stations import make_station
+from diagrams.stations.session import Hardware, hardware_session
 from systems.camera_twist_to_base import CameraTwistToBase
 from systems.plug_task_sequencer import PlugTaskSequencer
 from systems.target_tracker import TargetTracker
@@ -206,7 +208,10 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     )  # fmt: skip
     frame = 1.0 / cam.fps
     target = "plug" if trial.task == "unplug" else "socket"
-    detector = builder.AddNamedSystem("camera0.yolo", YoloDetector(model, target, period=frame, offset=1e-4))
+    mode = "thread" if s.station.on_hardware else "sync"  # on the wall clock a slow frame must not stall it
+    detector = builder.AddNamedSystem(
+        "camera0.yolo", YoloDetector(model, target, period=frame, offset=1e-4, mode=mode)
+    )
     builder.Connect(station.GetOutputPort("camera0.rgb_image"), detector.GetInputPort("rgb_image"))
     builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
     mask = held_plug_mask(s, cam) if trial.task == "plugin" else None
@@ -273,21 +278,26 @@ def _initial_plug_pose(diagram, context, scene: PlugScene, trial: Trial) -> None
 
 
 def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *, out_dir: Path, tag: str,
-              record: bool = False, progress=None):  # fmt: skip
-    """One trial; writes ``{tag}.csv`` as it goes; returns (its result, its rows)."""
+              record: bool = False, progress=None, hardware: Hardware | None = None):  # fmt: skip
+    """One trial; writes ``{tag}.csv`` as it goes; returns (its result, its rows). On the robot
+    (``hardware``) the robot is enabled for the trial only, and nothing measures the outcome: the result
+    says so."""
     trial = draw_trial(scenario, task, seed)
     columns = runner.log_columns(log_inputs())
     meshcat = runner.new_meshcat(record, frame=([-0.1, -0.2, 0.0], [0.5, 0.2, 0.7]))
     with runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows):
-        diagram, scene = build(scenario, trial, model, sink=sink, meshcat=meshcat)
+        diagram, scene = build(scenario, trial, model, sink=sink, meshcat=meshcat, hardware=hardware)
         simulator = runner.make_simulator(diagram, scenario.station.on_hardware)
         context = simulator.get_mutable_context()
-        _initial_plug_pose(diagram, context, scene, trial)
-        scene.update(context)
+        simulated = hardware is None
+        if simulated:
+            _initial_plug_pose(diagram, context, scene, trial)
+            scene.update(context)
         ended = {}
 
         def after_chunk(ctx) -> bool:
-            scene.update(ctx)
+            if simulated:
+                scene.update(ctx)
             phase = Phase(int(diagram.GetOutputPort("phase").Eval(ctx)[0]))
             if phase in (Phase.DONE, Phase.FAILED):
                 ended.setdefault("t", ctx.get_time())
@@ -296,18 +306,28 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
 
         end = scenario.settle + 6 * scenario.phase_timeout
         wall = time.perf_counter()
-        with runner.meshcat_recording(meshcat, out_dir / f"{tag}.html"):
+        with (
+            runner.meshcat_recording(meshcat, out_dir / f"{tag}.html"),
+            hardware.armed() if hardware else contextlib.nullcontext(),
+        ):
             runner.advance(
-                simulator, diagram, end, tag=tag, progress=progress, chunk=1.0 / scenario.control_rate,
-                after_chunk=after_chunk,
+                simulator, diagram, end, tag=tag, progress=progress,
+                chunk=1.0 / scenario.control_rate if simulated else 0.1, after_chunk=after_chunk,
             )  # fmt: skip
         wall = time.perf_counter() - wall
         state = diagram.GetOutputPort("task_state").Eval(context)
-        depth = float(diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0])
-        grasp = bool(diagram.GetOutputPort("truth.grasp").Eval(context)[0] > 0.5)
-        grasp_error = diagram.GetOutputPort("truth.grasp_error").Eval(context)
+        if simulated:
+            depth = float(diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0])
+            grasp = bool(diagram.GetOutputPort("truth.grasp").Eval(context)[0] > 0.5)
+            grasp_error = diagram.GetOutputPort("truth.grasp_error").Eval(context)
+        else:
+            depth, grasp, grasp_error = np.nan, False, np.full(3, np.nan)
     data = np.array(rows, float).reshape(-1, len(columns))
-    result = judge(task, state, depth, grasp, data, columns)
+    if simulated:
+        result = judge(task, state, depth, grasp, data, columns)
+    else:  # nothing on the robot measures where the plug is: the operator judges the video
+        failed = Phase(int(state.phase)) is Phase.FAILED
+        result = {"success": False, "reason": state.reason if failed else "not measured on the robot"}
     result.update(
         {
             "seed": seed,
@@ -315,14 +335,22 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
             "sim_time_s": context.get_time(),
             "wall_s": wall,
             "real_time_factor": context.get_time() / wall,
-            "insertion_depth_mm": depth * 1000,
-            "grasp_error": {"lateral_mm": grasp_error[0] * 1e3, "axial_mm": grasp_error[1] * 1e3,
-                            "angle_deg": float(np.degrees(grasp_error[2]))},
+            "phase_reached": Phase(int(state.phase)).name.lower(),
+            "insertion_depth_mm": depth * 1000 if np.isfinite(depth) else None,
+            "grasp_error": {
+                "lateral_mm": _scaled(grasp_error[0], 1e3),
+                "axial_mm": _scaled(grasp_error[1], 1e3),
+                "angle_deg": _scaled(grasp_error[2], 180 / np.pi),
+            },
             "estimate_error": runner.estimate_error(data, columns),
             "csv": str(out_dir / f"{tag}.csv"),
         }
     )  # fmt: skip
     return result, data
+
+
+def _scaled(value, scale: float) -> float | None:
+    return float(value) * scale if np.isfinite(value) else None
 
 
 def judge(task: str, state, depth: float, grasp: bool, data, columns) -> dict:
@@ -389,12 +417,32 @@ def run_plug(scenario: PlugScenario, tasks, trials: int, seed: int, out_dir, mod
         for task in tasks
         for k in range(trials)
     ]
+    on_robot = scenario.station.on_hardware
     try:
-        for done, (task, result) in enumerate(runner.run_parallel(_run_job, work, jobs), 1):
-            finished[task].append(result)
-            if progress:
-                verdict = "success" if result["success"] else result["reason"]
-                progress(f"{done}/{total} trials; {task} seed {result['seed']}: {verdict}")
+        session = (
+            hardware_session(
+                scenario.station.link_port, scenario.station.camera, out, scenario.station.emulator
+            )
+            if on_robot
+            else contextlib.nullcontext()
+        )
+        with session as hardware:
+            if on_robot:  # one robot: the trials take turns
+                model = load_model(model_path, scenario)
+                results = (
+                    (
+                        w[1],
+                        run_trial(scenario, w[1], w[2], model, out_dir=out, tag=w[5], hardware=hardware)[0],
+                    )
+                    for w in work
+                )
+            else:
+                results = runner.run_parallel(_run_job, work, jobs)
+            for done, (task, result) in enumerate(results, 1):
+                finished[task].append(result)
+                if progress:
+                    verdict = "success" if result["success"] else result["reason"]
+                    progress(f"{done}/{total} trials; {task} seed {result['seed']}: {verdict}")
         status = "complete"
     except KeyboardInterrupt as e:
         status = f"interrupted ({e})" if str(e) else "interrupted"
