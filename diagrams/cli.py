@@ -507,23 +507,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--runs", type=_integer(1, 1000), default=5, help="runs per point count, each with its own noise seed"
     )
-    p.add_argument(
-        "--seed", type=_integer(0, 2**31 - 1000), default=0, help="seed of the first run (default 0)"
-    )
-    p.add_argument("--meshcat", action="store_true", help="record the first run of each count (OUT/*.html)")
-    p.add_argument("--out", default="out", help="folder for the results (default: out)")
-    p.add_argument("--jobs", type=jobs, default=2, help="runs in parallel processes, 1-64 (default 2)")
-    p.add_argument("--scenario", help="scenario YAML (default: diagrams/scenarios/heart.yaml's values)")
-    p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
-    p.add_argument(
-        "--hardware",
-        action="store_true",
-        help="run on the robot (the wall clock): station.backend 'robot', or 'emulator' with --port emulator",
-    )
-    p.add_argument("--port", help="with --hardware: the Teensy's serial port, or 'emulator' for a dry run")
-    p.add_argument(
-        "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
-    )
+    _experiment_options(p, "run", "of each count", "diagrams/scenarios/heart.yaml's values")
     p = add(
         "plug", cmd_plug, "eye-in-hand unplug and plug-in, simulated (section 3.4, Table 5)", json_file=True
     )
@@ -531,24 +515,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--trials", type=_integer(1, 1000), default=5, help="randomized trials per task (default 5)"
     )
-    p.add_argument(
-        "--seed", type=_integer(0, 2**31 - 1000), default=0, help="seed of the first trial (default 0)"
-    )
-    p.add_argument("--meshcat", action="store_true", help="record the first trial of each task (OUT/*.html)")
-    p.add_argument("--out", default="out", help="folder for the results (default: out)")
-    p.add_argument("--jobs", type=jobs, default=2, help="trials in parallel processes, 1-64 (default 2)")
-    p.add_argument("--scenario", help="scenario YAML (default: the PlugScenario's values)")
-    p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
+    _experiment_options(p, "trial", "of each task", "the PlugScenario's values")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="the ONNX detector (default: the shipped one)")
-    p.add_argument(
-        "--hardware",
-        action="store_true",
-        help="run on the robot (the wall clock): station.backend 'robot', or 'emulator' with --port emulator",
-    )
-    p.add_argument("--port", help="with --hardware: the Teensy's serial port, or 'emulator' for a dry run")
-    p.add_argument(
-        "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
-    )
     p = add("emulate-teensy", cmd_emulate_teensy, "a Teensy emulator on a pty; prints the path to open")
     p.add_argument(
         "--link", default="/tmp/ckm-teensy", help="symlink to the live pty (default /tmp/ckm-teensy)"
@@ -605,6 +573,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="folder for the results (default: out)")
     p.add_argument("--jobs", type=jobs, default=2, help="heart runs in parallel processes, 1-64 (default 2)")
     return parser
+
+
+def _experiment_options(p, unit: str, recorded: str, scenario_default: str) -> None:
+    """The options every experiment has: seed, recording, output, processes, scenario and the station
+    shorthands (``unit``: 'run' or 'trial')."""
+    p.add_argument(
+        "--seed", type=_integer(0, 2**31 - 1000), default=0, help=f"seed of the first {unit} (default 0)"
+    )
+    p.add_argument("--meshcat", action="store_true", help=f"record the first {unit} {recorded} (OUT/*.html)")
+    p.add_argument("--out", default="out", help="folder for the results (default: out)")
+    p.add_argument(
+        "--jobs", type=_integer(1, 64), default=2, help=f"{unit}s in parallel processes, 1-64 (default 2)"
+    )
+    p.add_argument("--scenario", help=f"scenario YAML (default: {scenario_default})")
+    p.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
+    p.add_argument(
+        "--hardware",
+        action="store_true",
+        help="run on the robot (the wall clock): station.backend 'robot', or 'emulator' with --port emulator",
+    )
+    p.add_argument("--port", help="with --hardware: the Teensy's serial port, or 'emulator' for a dry run")
+    p.add_argument(
+        "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
+    )
 
 
 def _join_number_lists(argv: list[str]) -> list[str]:
