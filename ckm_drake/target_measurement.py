@@ -104,10 +104,9 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
             pixel, roll = slots.point, slots.angle
             z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
     normal, point = wall_plane(depth, intrinsics, box) if depth is not None else (np.full(3, np.nan),) * 2
-    z_depth = box_depth(depth, box) if depth is not None else np.nan
     if target == "plug" and np.all(np.isfinite(normal)):
         z, source = plane_depth(normal, point, intrinsics, pixel) - plug_proud * abs(normal[2]), "wall"
-    elif np.isfinite(z_depth):
+    elif depth is not None and np.isfinite(z_depth := box_depth(depth, box)):
         z, source = z_depth, "depth"
     elif not np.isfinite(z) and target == "plug":
         z, source = intrinsics.fx * plug_width / max(box[2] - box[0], 1.0), "box"

@@ -2,6 +2,7 @@
 
 import dataclasses
 
+import cv2
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -54,8 +55,6 @@ class TargetTracker(LeafSystem):
         self._mask = None if mask is None else np.asarray(mask, bool)
         self._clear = None  # distance to the mask [px]
         if self._mask is not None:
-            import cv2
-
             self._clear = cv2.distanceTransform((~self._mask).astype(np.uint8), cv2.DIST_L2, 5)
         self._rgb = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))

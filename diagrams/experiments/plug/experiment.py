@@ -13,6 +13,7 @@ import json
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
@@ -22,7 +23,7 @@ from ckm_drake.kinematics import Coordinates
 from ckm_drake.limits import LimitError, Limits
 from ckm_drake.plug_task import Phase, PlugTaskConfig
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
-from ckm_drake.socket_plug import BLADE_LENGTH
+from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, plug_parts
 from ckm_drake.yolo import YoloModel
 from diagrams import runner
 from diagrams.dataset import draw_look
@@ -126,10 +127,6 @@ def draw_trial(scenario: PlugScenario, task: str, seed: int) -> Trial:
 def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6) -> np.ndarray:
     """Where the camera sees the plug held in the jaws at their nominal grip (it rides with the camera): the
     projected hull of its body and blades, grown by ``margin_px``."""
-    import cv2
-
-    from ckm_drake.socket_plug import SocketLook, plug_parts
-
     intr = cam.intrinsics()
     X_CP = X_TC(scenario).inverse() @ X_TG(scenario) @ X_PH(scenario.socket).inverse()
     corners = []
