@@ -383,7 +383,8 @@ def load_model(path: Path, scenario: PlugScenario) -> YoloModel:
 
 
 def _run_job(args) -> tuple[str, dict]:
-    scenario, task, seed, model_path, out, tag, record = args
+    scenario, task, seed, model_path, out, tag, record, starts = args
+    _STARTS.update(starts)  # solved once in the parent: the search takes seconds, in every worker again
     result, data = run_trial(scenario, task, seed, load_model(model_path, scenario), out_dir=out, tag=tag,
                              record=record)  # fmt: skip
     if record:
@@ -409,8 +410,9 @@ def run_plug(scenario: PlugScenario, tasks, trials: int, seed: int, out_dir, mod
     finished: dict[str, list] = {task: [] for task in tasks}
     total = len(tasks) * trials
     status = "failed"
+    nominal_start(scenario)
     work = [
-        (scenario, task, seed + k, model_path, out, f"{task}_trial{k + 1}", record and k == 0)
+        (scenario, task, seed + k, model_path, out, f"{task}_trial{k + 1}", record and k == 0, dict(_STARTS))
         for task in tasks
         for k in range(trials)
     ]
