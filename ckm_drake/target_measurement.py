@@ -14,7 +14,7 @@ import numpy as np
 
 from ckm_drake.servo import CameraIntrinsics
 from ckm_drake.socket_plug import BLADE_SPACING
-from ckm_drake.tracking_point import find_slots
+from ckm_drake.tracking_point import HALF_LENGTH, find_slots
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,7 +29,11 @@ class TargetMeasurement:
     """'depth' (the depth image), 'wall' (the wall plane around a plug), 'slots' (the slots' spacing) or
     'box' (the plug's width)."""
     roll: float = np.nan
-    """The slots' line against the image's x axis [rad] (NaN when the slots are not seen)."""
+    """The slots' line against the image's x axis [rad] (NaN when the slots are not seen, or cut)."""
+    cut: bool = False
+    """The slots were found partly hidden by the tool's own silhouette (``find_slots``)."""
+    half_length: float = np.nan
+    """The slots' half length over their spacing as measured on whole slots (``SlotPair.half_length``)."""
     normal: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
     """The wall's unit normal in the camera frame, towards the camera (NaN without depth)."""
     box: np.ndarray = dataclasses.field(default_factory=lambda: np.full(4, np.nan))
@@ -53,15 +57,22 @@ def box_depth(depth: np.ndarray, box, min_pixels: int = 30) -> float:
 
 def wall_normal(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200) -> np.ndarray:
     """Unit normal (towards the camera) of a plane fitted to the valid depth in a ring around ``box`` (the
-    box grown by 60 %, the box itself left out), NaN with fewer than ``min_points``."""
+    box grown by 60 %, the box itself left out), NaN with fewer than ``min_points`` (:func:`wall_plane`)."""
     return wall_plane(depth, intrinsics, box, min_points)[0]
 
 
-def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200):
-    """(unit normal towards the camera, a point on the plane) [camera frame, m], as :func:`wall_normal`."""
+def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200,
+               inlier: float = 1.5e-3, tries: int = 60):  # fmt: skip
+    """(unit normal towards the camera, a point on the plane) [camera frame, m], as :func:`wall_normal`.
+
+    The ring leaves out the box grown by 15 % (the raised receptacle's sides, seen obliquely, lie outside
+    a tight box). The plane is the one most of the ring's points lie on, within ``inlier`` (a millimetre
+    and a half: the depth's 1 mm steps and its noise at 0.3 m; growing with Z squared), found by RANSAC
+    from ``tries`` samples and fitted to those points by least squares: a wall plate that fills only part
+    of the ring, 6-7 mm proud of the wall, tilted a fit of all its points by 2-3 degrees."""
     h, w = depth.shape
     X0, Y0, X1, Y1 = _grow(box, 0.6, w, h)
-    x0, y0, x1, y1 = _grow(box, 0.05, w, h)
+    x0, y0, x1, y1 = _grow(box, 0.15, w, h)
     v, u = np.mgrid[Y0:Y1, X0:X1]
     z = depth[Y0:Y1, X0:X1]
     ring = (z > 0) & ~((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
@@ -71,11 +82,24 @@ def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points:
     points = np.stack(
         [(u[ring] - intrinsics.cx) / intrinsics.fx * z, (v[ring] - intrinsics.cy) / intrinsics.fy * z, z], 1
     )
-    for _ in range(2):  # a least-squares plane, then again without the points far off it (the plug's edge)
-        centre = points.mean(0)
-        normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
-        off = (points - centre) @ normal
-        points = points[np.abs(off) < 3 * np.std(off) + 1e-4]
+    threshold = inlier * max(1.0, (float(np.median(z)) / 0.3) ** 2)
+    rng = np.random.default_rng(0)  # the same frame gives the same plane
+    scored = points[rng.choice(len(points), min(len(points), 2000), replace=False)]
+    best, best_count = None, 0
+    for sample in rng.integers(0, len(scored), (tries, 3)):  # RANSAC: the plane most points lie on
+        a, b, c = scored[sample]
+        normal = np.cross(b - a, c - a)
+        if np.linalg.norm(normal) < 1e-12:
+            continue
+        normal /= np.linalg.norm(normal)
+        count = int((np.abs((scored - a) @ normal) < threshold).sum())
+        if count > best_count:
+            best, best_count = (a, normal), count
+    if best is None:
+        return np.full(3, np.nan), np.full(3, np.nan)
+    points = points[np.abs((points - best[0]) @ best[1]) < threshold]
+    if len(points) < min_points:
+        return np.full(3, np.nan), np.full(3, np.nan)
     centre = points.mean(0)
     normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
     return (-normal if normal[2] > 0 else normal), centre
@@ -90,18 +114,22 @@ def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
 
 
 def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: float, target: str,
-                   plug_width: float, plug_proud: float = 0.030) -> TargetMeasurement:  # fmt: skip
+                   plug_width: float, plug_proud: float = 0.03, clear=None,
+                   half_length: float = np.nan) -> TargetMeasurement:  # fmt: skip
     """The measurement for one frame, from the best detection of the target's class (or None). A plug's
     depth is its back face's: ``plug_proud`` [m] in front of the wall plate around it, where the wall is
-    measured; else the depth image inside its box, else its width."""
+    measured; else the depth image inside its box, else its width. ``clear`` and ``half_length`` (NaN: the
+    slots' nominal): as in ``find_slots``."""
     if detection is None:
         return TargetMeasurement(time=time)
     box = np.asarray(detection.box, float)
-    pixel, roll, z, source = detection.center, np.nan, np.nan, ""
+    pixel, roll, z, source, cut, seen_half = detection.center, np.nan, np.nan, "", False, np.nan
     if target == "socket":
-        slots = find_slots(rgb, box)
+        half = half_length if np.isfinite(half_length) else HALF_LENGTH
+        slots = find_slots(rgb, box, clear=clear, half_length=half)
         if slots is not None:
-            pixel, roll = slots.point, slots.angle
+            pixel, roll, cut = slots.point, (np.nan if slots.cut else slots.angle), slots.cut
+            seen_half = slots.half_length
             z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
     normal, point = wall_plane(depth, intrinsics, box) if depth is not None else (np.full(3, np.nan),) * 2
     if target == "plug" and np.all(np.isfinite(normal)):
@@ -112,5 +140,6 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
         z, source = intrinsics.fx * plug_width / max(box[2] - box[0], 1.0), "box"
     return TargetMeasurement(
         valid=bool(np.isfinite(z)), time=time, pixel=np.asarray(pixel, float), depth=float(z),
-        depth_source=source, roll=float(roll), normal=normal, box=box, score=float(detection.score),
+        depth_source=source, roll=float(roll), cut=cut, half_length=seen_half, normal=normal, box=box,
+        score=float(detection.score),
     )  # fmt: skip

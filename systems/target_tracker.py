@@ -11,7 +11,6 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 from ckm_drake.images import image_to_rgb
 from ckm_drake.params import require_positive
 from ckm_drake.servo import CameraIntrinsics
-from ckm_drake.socket_plug import BLADE_SPACING
 from ckm_drake.target_measurement import TargetMeasurement, measure_target
 from ckm_drake.yolo import Detection
 from systems.yolo_detector import DetectionResult
@@ -37,7 +36,8 @@ class TargetTracker(LeafSystem):
 
     ``mask``: an optional (H, W) bool image of what the camera sees of the robot's own tool (the plug in the
     jaws, which rides with the camera): painted over with the box's median colour before the slots are
-    searched for, so that a slot next to it does not merge with its dark silhouette.
+    searched for, so that a slot next to it does not merge with its dark silhouette; a slot it hides in
+    part is measured from its free end (``find_slots``).
 
     A socket that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
     the jaws) is still tracked by its slots, searched for inside the last frame's box grown by a third,
@@ -63,17 +63,6 @@ class TargetTracker(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("target", self._state)
 
-    def _near_mask(self, m: TargetMeasurement) -> bool:
-        """Whether either slot reaches the mask: a slot cut by it would pull the tracking point."""
-        spacing = self._intrinsics.fx * BLADE_SPACING / m.depth
-        half = 0.5 * spacing * np.array([np.cos(m.roll), np.sin(m.roll)])
-        h, w = self._clear.shape
-        for c in (m.pixel - half, m.pixel + half):
-            x, y = int(np.clip(round(c[0]), 0, w - 1)), int(np.clip(round(c[1]), 0, h - 1))
-            if self._clear[y, x] < 0.4 * spacing:  # a slot is about 0.55 x the spacing long
-                return True
-        return False
-
     def _update(self, context, state) -> None:
         result: DetectionResult = self._detections.Eval(context)
         best = max(
@@ -84,7 +73,8 @@ class TargetTracker(LeafSystem):
         measurement = TargetMeasurement(time=result.image_time)
         last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
         coasting = best is None and self._target == "socket" and last.valid
-        coasting = coasting and result.image_time - last.time <= self._coast and np.isfinite(last.roll)
+        coasting = coasting and result.image_time - last.time <= self._coast
+        coasting = coasting and (np.isfinite(last.roll) or last.cut)
         if coasting:  # YOLO missed it: the slots, near where they were, carry the track
             x0, y0, x1, y1 = last.box
             w, h = (x1 - x0) / 3, (y1 - y0) / 3
@@ -92,7 +82,8 @@ class TargetTracker(LeafSystem):
         if best is not None:
             rgb = image_to_rgb(self._rgb.Eval(context))
             depth = self._depth.Eval(context).data[:, :, 0] if self._depth.HasValue(context) else None
-            if self._mask is not None and self._mask.shape == rgb.shape[:2]:
+            masked = self._mask is not None and self._mask.shape == rgb.shape[:2]
+            if masked:
                 x0, y0, x1, y1 = np.clip(best.box, 0, [rgb.shape[1], rgb.shape[0]] * 2).astype(int)
                 patch = rgb[y0:y1, x0:x1][~self._mask[y0:y1, x0:x1]]
                 if len(patch):
@@ -105,13 +96,17 @@ class TargetTracker(LeafSystem):
                 result.image_time,
                 self._target,
                 self._plug_width,
+                clear=self._clear if masked else None,
+                half_length=last.half_length,
             )
-            if self._clear is not None and np.isfinite(measurement.roll) and self._near_mask(measurement):
-                measurement = TargetMeasurement(time=result.image_time)  # a slot half hidden: biased, unused
-            elif coasting:
-                if np.isfinite(measurement.roll):  # the slots were found: the last box, moved with them
+            if coasting:
+                if np.isfinite(measurement.roll) or measurement.cut:  # the slots: the last box, moved along
                     box = np.asarray(last.box, float) + np.tile(measurement.pixel - last.pixel, 2)
                     measurement = dataclasses.replace(measurement, box=box)
                 else:
                     measurement = TargetMeasurement(time=result.image_time)
+        half = measurement.half_length  # whole slots beside the tool: its running mean, kept across misses
+        if np.isfinite(last.half_length):
+            half = last.half_length if not np.isfinite(half) else 0.8 * last.half_length + 0.2 * half
+        measurement = dataclasses.replace(measurement, half_length=half)
         state.get_mutable_abstract_state(self._state).set_value(measurement)

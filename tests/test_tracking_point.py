@@ -91,3 +91,33 @@ def test_the_tracker_keeps_a_socket_by_its_slots_when_yolo_misses_it():
     assert found[1].pixel - found[0].pixel == pytest.approx([6.0, 0.0], abs=0.05)
     assert found[1].box - found[0].box == pytest.approx([6.0, 0.0, 6.0, 0.0], abs=0.05)
     assert found[1].depth == pytest.approx(615.0 * 0.0127 / 60.0, rel=0.02)  # from the slots' spacing
+
+
+def _two_slots(tool_right: int):
+    """Two 40 x 10 px slots 60 px apart (centres (100, 70) and (100, 130)) on a light face, the tool's
+    silhouette (x < tool_right) painted over as the tracker does; (image, distance to the tool)."""
+    import cv2
+
+    rgb = np.full((200, 200, 3), 200, np.uint8)
+    for y in (70, 130):
+        rgb[y - 5 : y + 5, 80:120] = 20
+    tool = np.zeros((200, 200), bool)
+    tool[:, :tool_right] = True
+    rgb[tool] = 200
+    return rgb, cv2.distanceTransform((~tool).astype(np.uint8), cv2.DIST_L2, 5)
+
+
+def test_slots_cut_by_the_tool_are_measured_from_their_free_ends():
+    """Whole slots beside the tool give the half length over the spacing (20 / 60); with it, slots whose
+    left halves the tool hides give the true midpoint, though their centroids are 9 px off."""
+    rgb, clear = _two_slots(tool_right=60)
+    whole = find_slots(rgb, [40, 40, 160, 160], clear=clear)
+    assert not whole.cut and whole.point == pytest.approx([99.5, 99.5], abs=0.2)
+    assert whole.half_length == pytest.approx(20 / 60, abs=0.01)
+    rgb, clear = _two_slots(tool_right=98)  # only x 98-119 of each slot left: centroids at 108.5
+    cut = find_slots(rgb, [40, 40, 160, 160], clear=clear, half_length=whole.half_length)
+    assert cut.cut and cut.spacing == pytest.approx(60, abs=0.5)
+    assert cut.point == pytest.approx([99.5, 99.5], abs=0.5)
+    assert find_slots(rgb, [40, 40, 160, 160]) is None  # without the tool's silhouette: two specks, no pair
+    rgb, clear = _two_slots(tool_right=125)  # all hidden
+    assert find_slots(rgb, [40, 40, 160, 160], clear=clear) is None
