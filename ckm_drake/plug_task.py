@@ -3,10 +3,10 @@
 Phases: settle (the robot reaches its start), detect (hold still, find the target, measure the wall's normal
 from the depth image), align (IBVS on the tracking point with Z, eq. 28-30 for a point with its depth,
 turning the gripper's axis onto the wall's normal and, plug-in, the blades onto the slots), stroke (along
-the socket's axis: servoed onto the axis while the camera sees the target, then along a straight line
-from the last correction, blind, as the blades hide the slots), grip (the valve closes, unplug, or opens,
-plug-in), retreat (back along the axis), done. A missing detection holds still; one missing longer than
-``lost_timeout`` ends the trial, as does any phase longer than ``phase_timeout``.
+the socket's axis: servoed onto the axis while the camera sees the target, then blind, as the blades hide
+the slots, with the servo's recent twist, or along a straight line when it had none), grip (the valve
+closes, unplug, or opens, plug-in), retreat (back along the axis), done. A missing detection holds still;
+one missing longer than ``lost_timeout`` ends the trial, as does any phase longer than ``phase_timeout``.
 
 Everything here is what the robot can know: the camera's measurement and the tip pose estimated from the
 sliders. The twist is the camera's, in the camera frame; eq. 32-34 carry it to the base.
@@ -65,8 +65,12 @@ class PlugTaskConfig:
     """A measurement older than this is not used [s]."""
     stroke_gain: float = 4.0
     """IBVS gain while the stroke closes in [1/s]: its goal moves, and a slower loop lags it."""
-    blind_standoff: float = 0.012
-    """Closer than this the blades hide the slots: the stroke's last part follows its line blind [m]."""
+    blind_standoff: float = 0.003
+    """Closer than this the blades hide the slots: the stroke's last part goes on blind [m]."""
+    blind_frames: float = 10.0
+    """The blind part of the stroke goes on at the servo's velocity averaged over about this many frames
+    (an exponential average): it keeps the lateral correction the camera found necessary, which the
+    socket's axis in the slider estimate drops (the estimate's Jacobian is off by the sag's few per cent)."""
     line_gain: float = 3.0
     """Gain pulling the stroke and the retreat back onto their straight line [1/s]."""
 
@@ -90,6 +94,8 @@ class TaskState:
     visual correction) or of the retreat starts, ..."""
     line_since: float = 0.0
     """... and when [s]."""
+    stroke_twist: tuple = ()
+    """The stroke's servo twist (camera frame), averaged over about ``blind_frames`` frames."""
 
 
 def initial_state(config: PlugTaskConfig) -> TaskState:
@@ -201,9 +207,17 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
             return go(Phase.GRIP, valve=1.0 - state.valve), still
         if fresh and standoff > config.blind_standoff:  # still seen: servo onto the axis as it closes in
             twist, e = align_twist(config, m, R_WC, -axis_W, standoff, config.stroke_speed)
-            state = dataclasses.replace(state, X_WC0=tuple(X_WC.ravel()), line_since=t, error=tuple(e))
+            mean = twist
+            if state.stroke_twist:
+                mean = np.array(state.stroke_twist) + (twist - state.stroke_twist) / config.blind_frames
+            state = dataclasses.replace(
+                state, X_WC0=tuple(X_WC.ravel()), line_since=t, error=tuple(e), stroke_twist=tuple(mean)
+            )
             return state, twist
-        return state, line_twist(config, state, X_WC, axis_W, config.stroke_speed, t - state.line_since)
+        v_W = axis_W * config.stroke_speed
+        if state.stroke_twist:  # blind after a servoed part: on as the camera last had to go
+            v_W = np.asarray(state.X_WC0, float).reshape(4, 4)[:3, :3] @ np.array(state.stroke_twist)[:3]
+        return state, line_twist(config, state, X_WC, v_W, t - state.line_since)
     if state.phase is Phase.GRIP:
         if elapsed < config.grip_wait:
             return state, still
@@ -212,16 +226,16 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
     speed = 2 * config.stroke_speed
     if elapsed >= config.retreat / speed:
         return go(Phase.DONE), still
-    return state, line_twist(config, state, X_WC, axis_W, -speed, t - state.line_since)
+    return state, line_twist(config, state, X_WC, -speed * axis_W, t - state.line_since)
 
 
-def line_twist(config: PlugTaskConfig, state: TaskState, X_WC, axis_W, speed: float, elapsed: float):
-    """The camera twist (camera frame) along the straight line from ``state.X_WC0`` in direction ``axis_W``
-    at ``speed``, with the estimate's drift off the line (and off the start's orientation) pulled back:
-    integrated rates drift, and a millimetre across the slots is a jam."""
+def line_twist(config: PlugTaskConfig, state: TaskState, X_WC, velocity_W, elapsed: float):
+    """The camera twist (camera frame) along the straight line from ``state.X_WC0`` at ``velocity_W``,
+    with the estimate's drift off the line (and off the start's orientation) pulled back: integrated
+    rates drift, and a millimetre across the slots is a jam."""
     X0 = np.asarray(state.X_WC0, float).reshape(4, 4)
-    p_goal = X0[:3, 3] + axis_W * speed * elapsed
-    v_W = axis_W * speed + config.line_gain * (p_goal - X_WC[:3, 3])
+    p_goal = X0[:3, 3] + velocity_W * elapsed
+    v_W = velocity_W + config.line_gain * (p_goal - X_WC[:3, 3])
     R_err = X0[:3, :3] @ X_WC[:3, :3].T  # rotation from the present orientation to the start's
     angle = np.arccos(np.clip((np.trace(R_err) - 1) / 2, -1.0, 1.0))
     w = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]])

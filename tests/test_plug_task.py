@@ -91,23 +91,25 @@ def test_the_align_servo_brings_the_jaws_onto_the_socket_axis(task):
         assert abs(errors[4]) < 1e-3  # the slots' line where the blades want it
 
 
-def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None):
+def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None, drift=(0.0, 0.0, 0.0)):
     """Steps the task at 30 Hz, the camera moved by the commanded twist (``seen(t)``: whether the target is
     detected; ``kick``: (time [s], shift [m]): the camera shoved sideways then, as a drift of the robot
-    would); returns the phases visited with their start times, the final state and the jaws' position in
-    the receptacle's frame when the grip began."""
+    would; ``drift`` [m/s, W]: the real camera moves this much faster than the estimate the task is given
+    says, as a robot whose Jacobian is off does); returns the phases visited with their start times, the
+    final state and the jaws' position in the receptacle's frame when the grip began."""
     X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
-    X_WC = RigidTransform()
+    X_WC = RigidTransform()  # the estimate
     X_CG = RigidTransform(c.X_CG)
     state, visited, p_RG = initial_state(c), [], None
     for k in range(int(seconds * 30)):
         t = k / 30
-        m = measure(X_WC, X_WR, t) if seen(t) else TargetMeasurement(time=t)
+        X_real = RigidTransform(np.asarray(drift) * t) @ X_WC
+        m = measure(X_real, X_WR, t) if seen(t) else TargetMeasurement(time=t)
         state, V = step(c, state, t, m, X_WC.GetAsMatrix4())
         if not visited or visited[-1][0] is not state.phase:
             visited.append((state.phase, t))
             if state.phase is Phase.GRIP:
-                p_RG = (X_WR.inverse() @ X_WC @ X_CG).translation()
+                p_RG = (X_WR.inverse() @ X_real @ X_CG).translation()
         if kick is not None and abs(t - kick[0]) < 1e-9:
             X_WC = RigidTransform(kick[1]) @ X_WC
         X_WC = twist_exp(X_WC, V, 1 / 30)
@@ -156,6 +158,22 @@ def test_a_blind_stroke_pulls_a_drift_back_onto_its_line():
     assert np.hypot(*(p_blind[:2] - p_seen[:2])) < 2e-4  # back on the line within 0.2 mm
 
 
+def test_the_blind_stroke_keeps_the_correction_the_camera_needed():
+    """The real camera drifts 0.5 mm/s sideways of what the estimate says; the target is unseen for the
+    stroke's last 2 s (the blades hide the slots). On the estimate's line that would be 1 mm off at the
+    grip; going on at the servo's averaged velocity, the jaws end within 0.1 mm of where a stroke seen to
+    the end ends."""
+    c = config("plugin", align_frames=10)
+    drift = (0.5e-3, -0.2e-3, 0.0)
+    visited, _, p_seen = run_phases(c, lambda t: True, drift=drift)
+    times = dict(visited)
+    blind_from = times[Phase.GRIP] - 2.0
+    _, state, p_blind = run_phases(c, lambda t: t < blind_from, drift=drift)
+    assert state.phase is Phase.DONE
+    assert np.hypot(*p_seen[:2]) < np.linalg.norm(drift) / c.stroke_gain + 1e-5  # a P servo's lag, 0.13 mm
+    assert np.hypot(*(p_blind[:2] - p_seen[:2])) < 1e-4
+
+
 def test_a_lost_detection_holds_then_ends_the_trial():
     c = config("plugin", align_tolerance_px=1e-6)  # never aligned
     visited, state, _ = run_phases(c, lambda t: t < 3.0 or 3.5 < t < 5.0)
@@ -188,3 +206,22 @@ def test_the_wall_normal_and_depth_come_from_a_tilted_plane():
     assert plane_depth(n, point, INTR, (320.0, 240.0)) == pytest.approx(z[240, 320], abs=2e-4)
     depth[:] = 0  # nothing in range
     assert np.isnan(wall_normal(depth, INTR, box)).all() and np.isnan(box_depth(depth, box))
+
+
+def test_the_wall_normal_is_the_plate_s_not_a_mix_of_plate_and_wall():
+    """A wall 0.17 m away turned 4 degrees, with a wall plate raised 6.5 mm that fills the ring around the
+    box only towards its upper left (the box is off the plate's centre): the normal stays within 0.3
+    degrees (a least-squares fit of the whole ring, 3-sigma pruned, tilted by 2-3 degrees in the scene)."""
+    n_true = RollPitchYaw(np.radians([0.0, 4.0, 0.0])).ToRotationMatrix().col(2)
+    n_true = -n_true if n_true[2] > 0 else n_true
+    v, u = np.mgrid[0:480, 0:640]
+    rays = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones_like(u, float)], -1)
+    wall = (np.array([0.0, 0.0, 0.17]) @ n_true) / (rays @ n_true)
+    plate = (np.array([0.0, 0.0, 0.17 - 0.0065]) @ n_true) / (rays @ n_true)
+    box = (260, 180, 380, 300)
+    on_plate = (u >= 170) & (u < 420) & (v >= 100) & (v < 330)  # the ring reaches 188-452 x 108-372
+    z = np.where(on_plate, plate, wall)
+    depth = (np.round(z / 1e-3) * 1e-3).astype(np.float32)  # the D435i's 1 mm steps
+    n, point = wall_plane(depth, INTR, box)
+    assert np.degrees(np.arccos(n @ n_true)) < 0.3
+    assert plane_depth(n, point, INTR, (320.0, 240.0)) == pytest.approx(plate[240, 320], abs=1e-3)
