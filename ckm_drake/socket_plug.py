@@ -15,7 +15,7 @@ not learn one picture.
 import dataclasses
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder
+from pydrake.geometry import Box, Convex, Cylinder
 from pydrake.math import RigidTransform, RotationMatrix
 
 BLADE_THICKNESS = 1.52e-3
@@ -45,6 +45,11 @@ class SocketParams:
     """Plug with its cable stub [kg]."""
     friction: float = 0.3
     """Coulomb friction of blade on slot (plastic and brass)."""
+    blade_chamfer: float = 0.5e-3
+    """The blade tips' long edges (across the thickness) are cut at 45 degrees by this much [m]..."""
+    blade_corner: float = 1.5e-3
+    """... and their corners (across the width) by this much [m] (assumed: a real blade's tip is rounded;
+    0 and 0 give square tips, which meet the face flat)."""
 
     def slot_size(self, neutral: bool) -> tuple[float, float]:
         """Slot width (x) and height (y) [m]: the blade plus the clearance on each side."""
@@ -92,6 +97,8 @@ class Part:
     shape: object
     rgba: list[float]
     collide: bool = True
+    collision_shape: object = None
+    """The shape it collides with, where it differs from the one drawn (a blade's chamfered tip)."""
 
 
 def _box(name, xyz, size, rgba, collide=True) -> Part:
@@ -175,14 +182,31 @@ def plug_parts(params: SocketParams, look: SocketLook) -> list[Part]:
     for i, (x, width) in enumerate(
         ((-BLADE_SPACING / 2, HOT_BLADE_WIDTH), (BLADE_SPACING / 2, NEUTRAL_BLADE_WIDTH))
     ):
-        parts.append(
-            _box(f"plug_blade{i}", [x, 0, -BLADE_LENGTH / 2], [BLADE_THICKNESS, width, BLADE_LENGTH], brass)
+        blade = _box(
+            f"plug_blade{i}", [x, 0, -BLADE_LENGTH / 2], [BLADE_THICKNESS, width, BLADE_LENGTH], brass
         )
+        if params.blade_chamfer > 0 or params.blade_corner > 0:
+            blade.collision_shape = chamfered_blade(
+                width, params.blade_chamfer, params.blade_corner, blade.name
+            )
+        parts.append(blade)
     cable = Cylinder(params.cable_radius, params.cable_length)
     parts.append(
         Part("plug_cable", RigidTransform([0, 0, bd + params.cable_length / 2]), cable, look.plug_rgba, False)
     )
     return parts
+
+
+def chamfered_blade(width: float, chamfer: float, corner: float, label: str) -> Convex:
+    """A blade (its frame at its centre, the tip at -z) whose tip is cut at 45 degrees by ``chamfer``
+    across its thickness and ``corner`` across its width [m]."""
+    t, w, half = BLADE_THICKNESS / 2, width / 2, BLADE_LENGTH / 2
+    c, k = min(chamfer, 0.9 * t), min(corner, 0.9 * w)
+    corners = []
+    for h in sorted({0.0, c, k, 2 * half}):  # the half thickness and width at h above the tip
+        dx, dy = min(t, t - c + h), min(w, w - k + h)
+        corners += [[sx * dx, sy * dy, -half + h] for sx in (-1, 1) for sy in (-1, 1)]
+    return Convex(np.asfortranarray(np.array(corners, float).T), label)
 
 
 def register_parts(plant, body, parts: list[Part], params: SocketParams, prefix: str = "") -> None:
@@ -196,4 +220,5 @@ def register_parts(plant, body, parts: list[Part], params: SocketParams, prefix:
         name = f"{prefix}{part.name}"
         plant.RegisterVisualGeometry(body, part.X, part.shape, name, np.asarray(part.rgba, float))
         if part.collide:
-            plant.RegisterCollisionGeometry(body, part.X, part.shape, name, friction)
+            shape = part.collision_shape or part.shape
+            plant.RegisterCollisionGeometry(body, part.X, shape, name, friction)
