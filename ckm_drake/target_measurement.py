@@ -2,10 +2,13 @@
 the receptacle's roll in the image and the wall's normal, from the YOLO box, the colour image and the
 aligned depth image.
 
-The depth comes from the depth image where it has enough valid pixels in the box; closer than the D435i's
-minimum range it has none, and the size of a known feature gives it instead: the slots' 12.7 mm spacing
-(socket) or the plug body's width (plug). The normal is a plane fitted to the depth in a ring around the
-box (the wall plate), so it exists only beyond the minimum range.
+A socket's tracking point is its slots' midpoint (``ckm_drake.tracking_point``), a plug's the middle of
+its back face, found in the depth image as the plane most of what stands out of the wall lies on (its
+cable stub, a cylinder out of the face, lies on none, and a box centre falls on it). The depth comes from
+the depth image where it has enough valid pixels; closer than the D435i's minimum range it has none, and
+the size of a known feature gives it instead: the slots' 12.7 mm spacing (socket) or the plug body's
+width (plug). The normal is a plane found in a ring around the box (the wall plate), so it exists only
+beyond the minimum range.
 """
 
 import dataclasses
@@ -26,8 +29,8 @@ class TargetMeasurement:
     depth: float = np.nan
     """Z of the tracking point in the camera frame [m]."""
     depth_source: str = ""
-    """'depth' (the depth image), 'wall' (the wall plane around a plug), 'slots' (the slots' spacing) or
-    'box' (the plug's width)."""
+    """'depth' (the depth image), 'face' (a plug's back face in it), 'wall' (the wall plane around a plug),
+    'slots' (the slots' spacing) or 'box' (the plug's width)."""
     roll: float = np.nan
     """The slots' line against the image's x axis [rad] (NaN when the slots are not seen, or cut)."""
     cut: bool = False
@@ -38,6 +41,12 @@ class TargetMeasurement:
     """The wall's unit normal in the camera frame, towards the camera (NaN without depth)."""
     box: np.ndarray = dataclasses.field(default_factory=lambda: np.full(4, np.nan))
     score: float = 0.0
+
+    @property
+    def found(self) -> bool:
+        """Whether image processing found the target's own features (the slots, whole or cut, or a plug's
+        back face), not only a box: what a track can be kept by when the detector misses a frame."""
+        return self.valid and (np.isfinite(self.roll) or self.cut or self.depth_source == "face")
 
 
 def _grow(box, factor: float, width: int, height: int) -> tuple[int, int, int, int]:
@@ -83,10 +92,17 @@ def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points:
         [(u[ring] - intrinsics.cx) / intrinsics.fx * z, (v[ring] - intrinsics.cy) / intrinsics.fy * z, z], 1
     )
     threshold = inlier * max(1.0, (float(np.median(z)) / 0.3) ** 2)
+    plane = _dominant_plane(points, threshold, tries, min_points)
+    return (plane[0], plane[1]) if plane else (np.full(3, np.nan), np.full(3, np.nan))
+
+
+def _dominant_plane(points: np.ndarray, threshold: float, tries: int, min_points: int):
+    """(unit normal towards the camera, centroid, inlier mask) of the plane most ``points`` lie on within
+    ``threshold`` (RANSAC on at most 2,000 of them, then least squares on all its inliers), or None."""
     rng = np.random.default_rng(0)  # the same frame gives the same plane
     scored = points[rng.choice(len(points), min(len(points), 2000), replace=False)]
     best, best_count = None, 0
-    for sample in rng.integers(0, len(scored), (tries, 3)):  # RANSAC: the plane most points lie on
+    for sample in rng.integers(0, len(scored), (tries, 3)):
         a, b, c = scored[sample]
         normal = np.cross(b - a, c - a)
         if np.linalg.norm(normal) < 1e-12:
@@ -96,13 +112,42 @@ def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points:
         if count > best_count:
             best, best_count = (a, normal), count
     if best is None:
-        return np.full(3, np.nan), np.full(3, np.nan)
-    points = points[np.abs((points - best[0]) @ best[1]) < threshold]
-    if len(points) < min_points:
-        return np.full(3, np.nan), np.full(3, np.nan)
-    centre = points.mean(0)
-    normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
-    return (-normal if normal[2] > 0 else normal), centre
+        return None
+    inliers = np.abs((points - best[0]) @ best[1]) < threshold
+    if inliers.sum() < min_points:
+        return None
+    centre = points[inliers].mean(0)
+    normal = np.linalg.svd(points[inliers] - centre, full_matrices=False)[2][2]
+    return (-normal if normal[2] > 0 else normal), centre, inliers
+
+
+def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal, wall_point,
+              min_height: float = 0.015, inlier: float = 1.5e-3, min_points: int = 150):  # fmt: skip
+    """A plug's back face in the depth image, the tracking point of a plug found by image processing:
+    (the centre of its extent in the image [px], Z there [m]) or None. The pixels in the box (grown by a
+    fifth) more than ``min_height`` in front of the wall plane are the plug and its cable stub; the face
+    is the plane most of them lie on (the stub, a cylinder, lies on none), its centre the middle of its
+    pixels' extent (2nd to 98th percentile): the stub hides part of it, which would pull a centroid."""
+    h, w = depth.shape
+    x0, y0, x1, y1 = _grow(box, 0.2, w, h)
+    v, u = np.mgrid[y0:y1, x0:x1]
+    z = depth[y0:y1, x0:x1].astype(float)
+    rays = np.stack(
+        [(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones_like(z)], -1
+    )
+    points = rays * z[..., None]
+    height = (points - wall_point) @ wall_normal
+    mask = (z > 0) & (height > min_height)
+    if mask.sum() < min_points:
+        return None
+    threshold = inlier * max(1.0, (float(np.median(z[mask])) / 0.3) ** 2)
+    plane = _dominant_plane(points[mask], threshold, 60, min_points)
+    if plane is None:
+        return None
+    normal, centre, inliers = plane
+    us, vs = u[mask][inliers], v[mask][inliers]
+    pixel = np.array([np.percentile(us, [2, 98]).mean(), np.percentile(vs, [2, 98]).mean()])
+    return pixel, plane_depth(normal, centre, intrinsics, pixel)
 
 
 def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
@@ -116,10 +161,12 @@ def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
 def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: float, target: str,
                    plug_width: float, plug_proud: float = 0.03, clear=None,
                    half_length: float = np.nan) -> TargetMeasurement:  # fmt: skip
-    """The measurement for one frame, from the best detection of the target's class (or None). A plug's
-    depth is its back face's: ``plug_proud`` [m] in front of the wall plate around it, where the wall is
-    measured; else the depth image inside its box, else its width. ``clear`` and ``half_length`` (NaN: the
-    slots' nominal): as in ``find_slots``."""
+    """The measurement for one frame, from the best detection of the target's class (or None).
+
+    A socket: the slots' midpoint, Z from the depth image or the slots' spacing (``clear`` and
+    ``half_length``, NaN for the slots' nominal: as in ``find_slots``). A plug: its back face in the
+    depth image (:func:`plug_face`); else its box's centre ``plug_proud`` [m] in front of the wall plate
+    around it; else the depth inside its box; else its width."""
     if detection is None:
         return TargetMeasurement(time=time)
     box = np.asarray(detection.box, float)
@@ -132,7 +179,11 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
             seen_half = slots.half_length
             z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
     normal, point = wall_plane(depth, intrinsics, box) if depth is not None else (np.full(3, np.nan),) * 2
-    if target == "plug" and np.all(np.isfinite(normal)):
+    wall = np.all(np.isfinite(normal))
+    face = plug_face(depth, intrinsics, box, normal, point) if target == "plug" and wall else None
+    if face is not None:
+        (pixel, z), source = face, "face"
+    elif target == "plug" and wall:
         z, source = plane_depth(normal, point, intrinsics, pixel) - plug_proud * abs(normal[2]), "wall"
     elif depth is not None and np.isfinite(z_depth := box_depth(depth, box)):
         z, source = z_depth, "depth"

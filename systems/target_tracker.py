@@ -39,9 +39,10 @@ class TargetTracker(LeafSystem):
     searched for, so that a slot next to it does not merge with its dark silhouette; a slot it hides in
     part is measured from its free end (``find_slots``).
 
-    A socket that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
-    the jaws) is still tracked by its slots, searched for inside the last frame's box grown by a third,
-    for up to ``coast`` seconds after the last detection.
+    A target that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
+    the jaws) is still tracked by its own features (a socket's slots, a plug's back face in the depth
+    image), searched for inside the last frame's box grown by a third, for as long as they are found in
+    frames no more than ``coast`` seconds apart.
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,
@@ -72,13 +73,11 @@ class TargetTracker(LeafSystem):
         )
         measurement = TargetMeasurement(time=result.image_time)
         last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
-        coasting = best is None and self._target == "socket" and last.valid
-        coasting = coasting and result.image_time - last.time <= self._coast
-        coasting = coasting and (np.isfinite(last.roll) or last.cut)
-        if coasting:  # YOLO missed it: the slots, near where they were, carry the track
+        coasting = best is None and last.found and result.image_time - last.time <= self._coast
+        if coasting:  # YOLO missed it: the slots or the plug's face, near where they were, carry the track
             x0, y0, x1, y1 = last.box
             w, h = (x1 - x0) / 3, (y1 - y0) / 3
-            best = Detection(np.array([x0 - w, y0 - h, x1 + w, y1 + h]), -1, "socket", 0.0)
+            best = Detection(np.array([x0 - w, y0 - h, x1 + w, y1 + h]), -1, self._target, 0.0)
         if best is not None:
             rgb = image_to_rgb(self._rgb.Eval(context))
             depth = self._depth.Eval(context).data[:, :, 0] if self._depth.HasValue(context) else None
@@ -100,7 +99,7 @@ class TargetTracker(LeafSystem):
                 half_length=last.half_length,
             )
             if coasting:
-                if np.isfinite(measurement.roll) or measurement.cut:  # the slots: the last box, moved along
+                if measurement.found:  # the last box, moved with what was found
                     box = np.asarray(last.box, float) + np.tile(measurement.pixel - last.pixel, 2)
                     measurement = dataclasses.replace(measurement, box=box)
                 else:

@@ -41,3 +41,19 @@ def test_a_plugin_trial_aligns_through_the_camera_and_reports_its_outcome(run_cl
         assert np.hypot(du, dv) < 1.5 + 0.5
     else:
         assert trial["reason"] in ("lost detection", "timeout (detect)", "timeout (align)")
+
+
+def test_the_unplug_align_goal_keeps_the_plug_inside_the_depth_range():
+    """Unplug's servo reads the plug face's Z from the depth image: its align goal sits where the face
+    is at least 15 mm beyond the depth's minimum range; plug-in's (Z from the slots) is the scenario's."""
+    from ckm_drake.plug_task import desired_features
+    from diagrams.experiments.plug.experiment import align_standoff, task_config
+    from diagrams.experiments.plug.scenario import load_scenario
+
+    s = load_scenario()
+    unplug = task_config(s, "unplug")
+    assert unplug.standoff > s.standoff and unplug.stroke == unplug.standoff
+    assert desired_features(unplug, unplug.standoff)[1] == pytest.approx(s.camera.depth_min_range + 0.015)
+    assert align_standoff(s, "plugin") == s.standoff
+    far = load_scenario(text="{standoff: 0.15}")
+    assert align_standoff(far, "unplug") == 0.15  # already far enough

@@ -225,3 +225,36 @@ def test_the_wall_normal_is_the_plate_s_not_a_mix_of_plate_and_wall():
     n, point = wall_plane(depth, INTR, box)
     assert np.degrees(np.arccos(n @ n_true)) < 0.3
     assert plane_depth(n, point, INTR, (320.0, 240.0)) == pytest.approx(plate[240, 320], abs=1e-3)
+
+
+def test_a_plug_is_tracked_by_its_back_face_not_its_cable():
+    """A wall plate 0.16 m away, a plug's 32 x 22 mm back face 30 mm proud of it, and a cable stub coming
+    out of the face towards the camera (a half cylinder, nearer still) that hides part of the face: the
+    tracking point is the face's centre within 1.5 px, its Z within 1 mm."""
+    from ckm_drake.target_measurement import plug_face
+
+    v, u = np.mgrid[0:480, 0:640]
+    z_face = 0.13
+    depth = np.full((480, 640), 0.16)
+    face_px = INTR.fx * np.array([0.032, 0.022]) / z_face
+    centre = np.array([300.0, 250.0])
+    on_face = (np.abs(u - centre[0]) < face_px[0] / 2) & (np.abs(v - centre[1]) < face_px[1] / 2)
+    depth[on_face] = z_face
+    r = INTR.fx * 0.0035 / z_face  # the stub: 7 mm across, from the face's centre to the left and out
+    stub = (u < centre[0] + r) & (u > centre[0] - 150) & (np.abs(v - centre[1]) < r)
+    depth[stub] = (
+        z_face
+        - 0.004 * np.sqrt(np.clip(1 - ((v[stub] - centre[1]) / r) ** 2, 0, 1))
+        - 0.02 * (centre[0] - u[stub]).clip(0) / 150
+    )
+    depth = (np.round(depth / 1e-3) * 1e-3).astype(np.float32)
+    box = (
+        centre[0] - 150,
+        centre[1] - face_px[1] / 2,
+        centre[0] + face_px[0] / 2,
+        centre[1] + face_px[1] / 2,
+    )
+    n, point = wall_plane(depth, INTR, box)
+    pixel, z = plug_face(depth, INTR, box, n, point)
+    assert np.linalg.norm(pixel - centre) < 1.5
+    assert z == pytest.approx(z_face, abs=1e-3)

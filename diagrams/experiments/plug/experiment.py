@@ -146,16 +146,29 @@ def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6) -> np.ndarra
     return mask.astype(bool)
 
 
+def align_standoff(scenario: PlugScenario, task: str) -> float:
+    """The align phase's standoff: the scenario's, or, unplug, more where the plug's back face would be
+    nearer the camera than its depth's minimum range (plus 15 mm) at the align phase's goal: that servo
+    reads the face's Z from the depth image (plug-in's, from the slots' spacing, has no such limit)."""
+    if task != "unplug":
+        return scenario.standoff
+    X_CG = (X_TC(scenario).inverse() @ X_TG(scenario)).GetAsMatrix4()
+    z_at_grip = (X_CG @ [0.0, 0.0, target_offset(scenario, task), 1.0])[2]
+    needed = (scenario.camera.depth_min_range + 0.015 - z_at_grip) / X_CG[2, 2]
+    return max(scenario.standoff, float(needed))
+
+
 def task_config(scenario: PlugScenario, task: str) -> PlugTaskConfig:
     s = scenario
+    standoff = align_standoff(s, task)
     return PlugTaskConfig(
         task=task,
         intrinsics=s.camera.intrinsics(),
         X_CG=(X_TC(s).inverse() @ X_TG(s)).GetAsMatrix4(),
         target_offset=target_offset(s, task),
         R_GR=R_PH.matrix().T,
-        standoff=s.standoff,
-        stroke=s.standoff + (s.press if task == "plugin" else 0.0),
+        standoff=standoff,
+        stroke=standoff + (s.press if task == "plugin" else 0.0),
         retreat=s.retreat,
         stroke_speed=s.stroke_speed,
         align_tolerance_px=s.align_tolerance_px,
@@ -334,6 +347,8 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
             "real_time_factor": context.get_time() / wall,
             "phase_reached": Phase(int(state.phase)).name.lower(),
             "insertion_depth_mm": depth * 1000 if np.isfinite(depth) else None,
+            "max_insertion_mm": float(np.nanmax(data[:, columns.index("insertion_m")], initial=0.0)) * 1000
+            if simulated else None,
             "grasp_error": {
                 "lateral_mm": _scaled(grasp_error[0], 1e3),
                 "axial_mm": _scaled(grasp_error[1], 1e3),
@@ -366,9 +381,10 @@ def judge(task: str, state, depth: float, grasp: bool, data, columns) -> dict:
         return {"success": False, "reason": "drop"}
     if depth >= 0.9 * BLADE_LENGTH and not grasp:
         return {"success": True, "reason": ""}
-    if depth <= 0.0 and not grasp:
-        return {"success": False, "reason": "drop"}
-    return {"success": False, "reason": "jam"}
+    entered = np.nanmax(data[:, columns.index("insertion_m")], initial=0.0) > 0.0
+    if depth <= 0.0 and not grasp and not entered:
+        return {"success": False, "reason": "drop"}  # let go with the blades beside the slots
+    return {"success": False, "reason": "jam"}  # in part of the way and stopped
 
 
 def load_model(path: Path, scenario: PlugScenario) -> YoloModel:
