@@ -26,7 +26,8 @@ class PlugRetention(LeafSystem):
     its speed by 0.17 m/s in 2 ms); as the damping of a compliant distance constraint along the socket's
     axis (``diagrams/experiments/plug/scene.py``) the solver treats it implicitly, and updated every
     control period from the speed it is Coulomb friction: F_ret against withdrawal and insertion alike.
-    ``insertion_depth``: how far the blades are in [m] (0 out, the blade length fully in).
+    ``insertion_depth``: how far the blades are in [m] (0 out or more than 5 mm off the socket's axis, the
+    blade length fully in).
     """
 
     def __init__(self, plug_body_index, X_WR: RigidTransform, blade_length: float, force: float,
@@ -36,6 +37,7 @@ class PlugRetention(LeafSystem):
             raise ValueError(f"retention force = {force}; allowed: >= 0 N")
         self._plug, self._X_RW, self._axis_W = plug_body_index, X_WR.inverse(), X_WR.rotation().col(2)
         self._length, self._force, self._ramp, self._v = blade_length, force, ramp, v_smooth
+        self._reach = 5e-3  # the blades are in their slots only this near the socket's axis [m]
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._velocities = self.DeclareAbstractInputPort(
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
@@ -45,8 +47,10 @@ class PlugRetention(LeafSystem):
 
     def depth(self, context) -> float:
         X_WP = self._poses.Eval(context)[int(self._plug)]
-        z = (self._X_RW @ X_WP).translation()[2]
-        return float(np.clip(self._length - z, 0.0, None))
+        x, y, z = (self._X_RW @ X_WP).translation()
+        if np.hypot(x, y) > self._reach:
+            return 0.0  # beside the slots (a dropped plug on the floor is not in them, however low)
+        return float(np.clip(self._length - z, 0.0, self._length))
 
     def hold(self, depth: float) -> float:
         """The axial friction force at this engagement [N]."""

@@ -120,3 +120,30 @@ def test_a_grasped_plug_rides_with_the_jaws_and_drops_when_they_open():
     rig.advance(0.5)
     X_WP = rig.plant.EvalBodyPoseInWorld(rig.plant_context, rig.scene.plug)
     assert X_WP.translation()[2] < 0.5 - 0.3  # fell: g t^2 / 2 = 0.6 m in 0.35 s... at least 0.3 m
+
+
+def test_insertion_depth_counts_only_blades_in_their_slots():
+    """Depth is the blade length less the plug's height off the face, near the socket's axis only: a
+    plug dropped below the socket, however low its frame's z, is not in it."""
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.multibody.tree import BodyIndex
+
+    from ckm_drake.socket_plug import BLADE_LENGTH
+    from systems.plug_retention import PlugRetention
+
+    retention = PlugRetention(BodyIndex(1), RigidTransform(), BLADE_LENGTH, 3.0)
+    context = retention.CreateDefaultContext()
+    retention.GetInputPort("body_spatial_velocities").FixValue(
+        context, AbstractValue.Make([SpatialVelocity.Zero()] * 2)
+    )
+
+    def depth(xyz) -> float:
+        retention.GetInputPort("body_poses").FixValue(
+            context, AbstractValue.Make([RigidTransform(), RigidTransform(xyz)])
+        )
+        return float(retention.GetOutputPort("insertion_depth").Eval(context)[0])
+
+    assert depth([0, 0, BLADE_LENGTH]) == 0.0  # tips on the face
+    assert depth([0.001, 0, 0.006]) == pytest.approx(BLADE_LENGTH - 0.006)
+    assert depth([0, 0, -0.05]) == pytest.approx(BLADE_LENGTH)  # at most fully in
+    assert depth([0, -0.3, -0.05]) == 0.0  # fallen below the socket
