@@ -122,12 +122,15 @@ def _dominant_plane(points: np.ndarray, threshold: float, tries: int, min_points
 
 
 def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal, wall_point,
-              min_height: float = 0.015, inlier: float = 1.5e-3, min_points: int = 150):  # fmt: skip
+              min_height: float = 0.015, inlier: float = 1.5e-3, min_points: int = 150,
+              min_range: float = 0.0):  # fmt: skip
     """A plug's back face in the depth image, the tracking point of a plug found by image processing:
     (the centre of its extent in the image [px], Z there [m]) or None. The pixels in the box (grown by a
     fifth) more than ``min_height`` in front of the wall plane are the plug and its cable stub; the face
     is the plane most of them lie on (the stub, a cylinder, lies on none), its centre the middle of its
-    pixels' extent (2nd to 98th percentile): the stub hides part of it, which would pull a centroid."""
+    pixels' extent (2nd to 98th percentile): the stub hides part of it, which would pull a centroid. None
+    where a corner of it is within 3 mm of ``min_range`` (the depth's): the rest of the face, or the stub's
+    root, would pass for it."""
     h, w = depth.shape
     x0, y0, x1, y1 = _grow(box, 0.2, w, h)
     v, u = np.mgrid[y0:y1, x0:x1]
@@ -146,7 +149,11 @@ def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal,
         return None
     normal, centre, inliers = plane
     us, vs = u[mask][inliers], v[mask][inliers]
-    pixel = np.array([np.percentile(us, [2, 98]).mean(), np.percentile(vs, [2, 98]).mean()])
+    (u0, u1), (v0, v1) = np.percentile(us, [2, 98]), np.percentile(vs, [2, 98])
+    corners = [plane_depth(normal, centre, intrinsics, (a, b)) for a in (u0, u1) for b in (v0, v1)]
+    if min(corners) < min_range + 3e-3:
+        return None  # part of the face is nearer than the depth's range: what is left is not all of it
+    pixel = np.array([(u0 + u1) / 2, (v0 + v1) / 2])
     return pixel, plane_depth(normal, centre, intrinsics, pixel)
 
 
@@ -159,14 +166,14 @@ def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
 
 
 def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: float, target: str,
-                   plug_width: float, plug_proud: float = 0.03, clear=None,
-                   half_length: float = np.nan) -> TargetMeasurement:  # fmt: skip
+                   plug_width: float, plug_proud: float = 0.03, clear=None, half_length: float = np.nan,
+                   min_range: float = 0.0) -> TargetMeasurement:  # fmt: skip
     """The measurement for one frame, from the best detection of the target's class (or None).
 
     A socket: the slots' midpoint, Z from the depth image or the slots' spacing (``clear`` and
     ``half_length``, NaN for the slots' nominal: as in ``find_slots``). A plug: its back face in the
-    depth image (:func:`plug_face`); else its box's centre ``plug_proud`` [m] in front of the wall plate
-    around it; else the depth inside its box; else its width."""
+    depth image (:func:`plug_face`, ``min_range``: the depth's); else its box's centre ``plug_proud``
+    [m] in front of the wall plate around it; else the depth inside its box; else its width."""
     if detection is None:
         return TargetMeasurement(time=time)
     box = np.asarray(detection.box, float)
@@ -180,7 +187,11 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
             z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
     normal, point = wall_plane(depth, intrinsics, box) if depth is not None else (np.full(3, np.nan),) * 2
     wall = np.all(np.isfinite(normal))
-    face = plug_face(depth, intrinsics, box, normal, point) if target == "plug" and wall else None
+    face = (
+        plug_face(depth, intrinsics, box, normal, point, min_range=min_range)
+        if target == "plug" and wall
+        else None
+    )
     if face is not None:
         (pixel, z), source = face, "face"
     elif target == "plug" and wall:

@@ -360,6 +360,8 @@ def _alive(pid: int) -> bool:
 def cmd_demo(args) -> None:
     from diagrams.experiments.heart.experiment import run_heart
     from diagrams.experiments.heart.scenario import load_scenario
+    from diagrams.experiments.plug.experiment import run_plug
+    from diagrams.experiments.plug.scenario import load_scenario as load_plug_scenario
     from diagrams.velocity_report import run_report
 
     params = _params(args)
@@ -377,7 +379,13 @@ def cmd_demo(args) -> None:
         texts.append(f"== controller: {controller}\n{text}")
     velocity, velocity_text = run_report(params, out_dir=out, dt=2e-3)
     payload["velocity_kinematics"] = velocity
-    _emit(args, payload, "\n\n".join(texts + [velocity_text]))
+    # Eye-in-hand: one trial of each task with the default scene (`ckm plug --trials 5` for Table 5's n).
+    plug_scenario = load_plug_scenario()
+    plug_scenario.robot = params
+    plug, plug_text = run_plug(plug_scenario, ["unplug", "plugin"], 1, 1, out / "plug", DEFAULT_MODEL,
+                               record=True, jobs=args.jobs)  # fmt: skip
+    payload["plug"] = plug
+    _emit(args, payload, "\n\n".join(texts + [velocity_text, f"== eye-in-hand (Table 5)\n{plug_text}"]))
 
 
 def cmd_dataset(args) -> None:

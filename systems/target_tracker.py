@@ -37,7 +37,7 @@ class TargetTracker(LeafSystem):
     ``mask``: an optional (H, W) bool image of what the camera sees of the robot's own tool (the plug in the
     jaws, which rides with the camera): painted over with the box's median colour before the slots are
     searched for, so that a slot next to it does not merge with its dark silhouette; a slot it hides in
-    part is measured from its free end (``find_slots``).
+    part is measured from its free end (``find_slots``). ``min_range``: the depth image's [m].
 
     A target that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
     the jaws) is still tracked by its own features (a socket's slots, a plug's back face in the depth
@@ -46,13 +46,13 @@ class TargetTracker(LeafSystem):
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,
-                 offset: float = 2e-4, coast: float = 1.0, mask=None):  # fmt: skip
+                 offset: float = 2e-4, coast: float = 1.0, mask=None, min_range: float = 0.0):  # fmt: skip
         super().__init__()
         require_positive("period", period, "s")
         if target not in ("socket", "plug"):
             raise ValueError(f"target = {target!r}; allowed: 'socket', 'plug'")
         self._intrinsics, self._target, self._plug_width = intrinsics, target, plug_width
-        self._coast = coast
+        self._coast, self._min_range = coast, min_range
         self._mask = None if mask is None else np.asarray(mask, bool)
         self._clear = None  # distance to the mask [px]
         if self._mask is not None:
@@ -97,6 +97,7 @@ class TargetTracker(LeafSystem):
                 self._plug_width,
                 clear=self._clear if masked else None,
                 half_length=last.half_length,
+                min_range=self._min_range,
             )
             if coasting:
                 if measurement.found:  # the last box, moved with what was found

@@ -258,3 +258,4 @@ def test_a_plug_is_tracked_by_its_back_face_not_its_cable():
     pixel, z = plug_face(depth, INTR, box, n, point)
     assert np.linalg.norm(pixel - centre) < 1.5
     assert z == pytest.approx(z_face, abs=1e-3)
+    assert plug_face(depth, INTR, box, n, point, min_range=z_face - 2e-3) is None  # at the range's edge

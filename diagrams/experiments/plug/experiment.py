@@ -227,7 +227,14 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     mask = held_plug_mask(s, cam) if trial.task == "plugin" else None
     tracker = builder.AddNamedSystem(
         "camera0.tracker",
-        TargetTracker(cam.intrinsics(), target, s.socket.plug_body[0], period=frame, mask=mask),
+        TargetTracker(
+            cam.intrinsics(),
+            target,
+            s.socket.plug_body[0],
+            period=frame,
+            mask=mask,
+            min_range=cam.depth_min_range,
+        ),  # fmt: skip
     )
     builder.Connect(station.GetOutputPort("camera0.rgb_image"), tracker.GetInputPort("rgb_image"))
     if station.HasOutputPort("camera0.depth_image"):
