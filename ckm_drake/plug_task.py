@@ -1,12 +1,13 @@
 """The eye-in-hand task's phases and servo law (paper section 3.4), as a pure step function.
 
 Phases: settle (the robot reaches its start), detect (hold still, find the target, measure the wall's normal
-from the depth image), align (IBVS on the tracking point with Z, eq. 28-30 for a point with its depth,
-turning the gripper's axis onto the wall's normal and, plug-in, the blades onto the slots), stroke (along
-the socket's axis: servoed onto the axis while the camera sees the target, then blind, as the blades hide
-the slots, with the servo's recent twist, or along a straight line when it had none), grip (the valve
-closes, unplug, or opens, plug-in), retreat (back along the axis), done. A missing detection holds still;
-one missing longer than ``lost_timeout`` ends the trial, as does any phase longer than ``phase_timeout``.
+from the depth image; turn left to look for it when nothing is seen), align (IBVS on the tracking point
+with Z, eq. 28-30 for a point with its depth, turning the gripper's axis onto the wall's normal and,
+plug-in, the blades onto the slots), stroke (along the socket's axis: servoed onto the axis while the
+camera sees the target, then blind, as the blades hide the slots, with the servo's recent twist, or along
+a straight line when it had none), grip (the valve closes, unplug, or opens, plug-in), retreat (back along
+the axis), done. A missing detection holds still; one missing longer than ``lost_timeout`` ends the
+trial, as does any phase longer than ``phase_timeout``.
 
 Everything here is what the robot can know: the camera's measurement and the tip pose estimated from the
 sliders. The twist is the camera's, in the camera frame; eq. 32-34 carry it to the base.
@@ -73,6 +74,14 @@ class PlugTaskConfig:
     socket's axis in the slider estimate drops (the estimate's Jacobian is off by the sag's few per cent)."""
     line_gain: float = 3.0
     """Gain pulling the stroke and the retreat back onto their straight line [1/s]."""
+    search_after: float = 0.5
+    """Detect: nothing seen this long after the phase began, the camera turns to its left (about its y
+    axis) to look for the target, ..."""
+    search_rate: float = 0.15
+    """... at this rate [rad/s], ..."""
+    search_angle: float = np.radians(12.0)
+    """... at most this far [rad]: plug-in's held plug hides the left of the image, where a socket off to
+    that side sits. The lost-detection timeout runs after the search."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,12 +174,20 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
     if state.phase is not Phase.SETTLE and elapsed > config.phase_timeout:
         return go(Phase.FAILED, reason=f"timeout ({state.phase.name.lower()})"), still
     searching = state.phase in (Phase.DETECT, Phase.ALIGN)
-    if searching and t - max(seen, state.since) > config.lost_timeout:
+    search_time = config.search_angle / config.search_rate if state.phase is Phase.DETECT else 0.0
+    waited = t - max(seen, state.since)
+    if searching and waited > config.lost_timeout + (search_time if seen < state.since else 0.0):
         return go(Phase.FAILED, reason="lost detection"), still
     state = dataclasses.replace(state, last_seen=seen)
     if state.phase is Phase.SETTLE:
         return (go(Phase.DETECT) if t >= config.settle else state), still
     if state.phase is Phase.DETECT:
+        if (
+            not fresh
+            and seen < state.since
+            and config.search_after < elapsed < config.search_after + search_time
+        ):
+            return state, np.array([0.0, 0.0, 0.0, 0.0, -config.search_rate, 0.0])  # never seen: look left
         if fresh and np.all(np.isfinite(m.normal)):
             n = R_WC @ m.normal
             total = (np.array(state.normal_W) * state.normals if state.normals else 0) + n

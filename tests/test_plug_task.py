@@ -259,3 +259,30 @@ def test_a_plug_is_tracked_by_its_back_face_not_its_cable():
     assert np.linalg.norm(pixel - centre) < 1.5
     assert z == pytest.approx(z_face, abs=1e-3)
     assert plug_face(depth, INTR, box, n, point, min_range=z_face - 2e-3) is None  # at the range's edge
+
+
+def test_detect_turns_left_to_find_a_target_hidden_at_the_image_s_left():
+    """The socket 5 cm to the camera's left, where the held plug hides the image (x < 250 px): unseen, the
+    detect phase turns the camera left until it appears, then aligns; seen nowhere, it fails as a lost
+    detection once the search is over."""
+    c = config("plugin")
+    X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [-0.05, 0.0, 0.3])
+
+    def run(visible) -> tuple:
+        X_WC, state = RigidTransform(), initial_state(c)
+        for k in range(int(8.0 * 30)):
+            t = k / 30
+            m = measure(X_WC, X_WR, t)
+            if not visible(m):
+                m = TargetMeasurement(time=t)
+            state, V = step(c, state, t, m, X_WC.GetAsMatrix4())
+            if state.phase in (Phase.ALIGN, Phase.FAILED):
+                return state, t
+            X_WC = twist_exp(X_WC, V, 1 / 30)
+        return state, t
+
+    state, t = run(lambda m: m.pixel[0] > 250)
+    assert state.phase is Phase.ALIGN and t < c.settle + c.search_after + c.search_angle / c.search_rate
+    state, t = run(lambda m: False)
+    assert state.phase is Phase.FAILED and state.reason == "lost detection"
+    assert t == pytest.approx(c.settle + c.search_angle / c.search_rate + c.lost_timeout, abs=2 / 30)
