@@ -610,7 +610,7 @@ def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)  # nothing of a failed run stays behind
-    assert proc.returncode == 128 + getattr(signal, signum)
+    assert proc.returncode == 128 + getattr(signal, signum), err
     assert f"stopped by {signum}" in err and "Traceback" not in err
     assert helpers and _all_gone(helpers)
     log = (tmp_path / "teensy.log").read_text()
