@@ -380,8 +380,9 @@ def cmd_demo(args) -> None:
     velocity, velocity_text = run_report(params, out_dir=out, dt=2e-3)
     payload["velocity_kinematics"] = velocity
     # Eye-in-hand: one trial of each task with the default scene (`ckm plug --trials 5` for Table 5's n).
-    plug_scenario = load_plug_scenario()
-    plug_scenario.robot = params
+    plug_scenario = load_plug_scenario()  # its own tool mounts (the camera toed in), unless --robot says
+    if args.robot is not None:
+        plug_scenario.robot = params
     plug, plug_text = run_plug(plug_scenario, ["unplug", "plugin"], 1, 1, out / "plug", DEFAULT_MODEL,
                                record=True, jobs=args.jobs)  # fmt: skip
     payload["plug"] = plug
