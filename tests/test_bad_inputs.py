@@ -65,6 +65,10 @@ BAD = [
     ),
     (["plug", "--model", "/etc/hostname", "--scenario-text", "{gripper: {delay: 9}}"], "gripper.delay = 9.0"),
     (["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {clearance: .nan}}"], "nan"),
+    (
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {blade_chamfer: 0.001}}"],
+        "socket.blade_chamfer = 0.001",
+    ),
     (["plug", "--model", "/etc/hostname", "--scenario-text", "{standof: 1}"], "--scenario-text"),
     (
         ["plug", "--model", "/etc/hostname", "--out", "/dev/null"],

@@ -138,6 +138,8 @@ def validate_scenario(s: PlugScenario) -> None:
             "slot_depth": (0.018, 0.05, "m"),
             "plug_mass": (1e-3, 1.0, "kg"),
             "friction": (0.0, 2.0, ""),
+            "blade_chamfer": (0.0, 0.7e-3, "m"),
+            "blade_corner": (0.0, 3e-3, "m"),
         },
         positive=["receptacle_width", "receptacle_height", "cable_radius", "cable_length"],
     )
