@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from diagrams.checks import existing_file, one_line, writable_dir, writable_file
-from diagrams.signals import Stopped, install_stop_handlers
+from diagrams.signals import Stopped, install_stop_handlers, stop_in
 
 NUMBER_LIST_OPTIONS = ("--q", "--target", "--axis")
 DEFAULT_MODEL = Path(__file__).parent.parent / "ckm_drake" / "models" / "socket_plug" / "model.onnx"
@@ -646,6 +646,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return _fail(argv, command, "stopped by SIGINT; finished results were written", 130, "stopped")
     except Exception as e:  # noqa: BLE001 - every error is one line; CKM_TRACEBACK=1 shows where it came from
+        if (stopped := stop_in(e)) is not None:
+            return _fail(
+                argv, command, f"stopped by {stopped}; finished results were written", 128 + stopped.signum,
+                "stopped",
+            )  # fmt: skip
         if os.environ.get("CKM_TRACEBACK"):
             raise
         from ckm_drake.arc import UnreachableError

@@ -27,6 +27,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from ckm_drake.params import RobotParams
+from diagrams.signals import stop_in
 from systems.cable_mapper import CableMapper
 from systems.velocity_kinematics import VelocityKinematics
 
@@ -198,7 +199,12 @@ def advance(
     watch_link = diagram.HasOutputPort("hardware.link_ok")
     chunk = chunk or (0.1 if watch_link else 0.5)
     while ctx.get_time() < end - 1e-9:
-        simulator.AdvanceTo(min(end, ctx.get_time() + chunk))
+        try:
+            simulator.AdvanceTo(min(end, ctx.get_time() + chunk))
+        except SystemError as e:  # a signal that landed inside a C extension: the stop it was
+            if (stopped := stop_in(e)) is not None:
+                raise stopped from None
+            raise
         if after_chunk is not None and after_chunk(ctx):
             return
         if progress:

@@ -17,6 +17,19 @@ class Stopped(KeyboardInterrupt):
         self.signum = signum
 
 
+def stop_in(error: BaseException | None) -> "Stopped | None":
+    """The :class:`Stopped` a signal raised somewhere under ``error``, or None. A C extension that a signal
+    handler raises inside (numba's dispatcher, compiling a kernel on its first call) returns with the
+    exception set, and Python reports a SystemError caused by it: the run was still stopped by a signal."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, Stopped):
+            return error
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
+
+
 def _raise_stopped(signum, _frame) -> None:
     raise Stopped(signum)
 

@@ -82,3 +82,49 @@ def test_frame_logger_rows_and_the_estimate_error():
     unknown = np.array(rows)
     unknown[:, columns.index("tip_x")] = np.nan  # the hardware has no truth
     assert runner.estimate_error(unknown, columns) == {"tip_rms_mm": None, "tip_max_mm": None}
+
+
+def test_a_signal_that_lands_inside_a_c_extension_still_stops_the_run():
+    """A stop signal raised inside numba's dispatcher (compiling a kernel on its first call) comes out of
+    the simulator as a SystemError caused by the Stopped: the runner raises the Stopped itself, so that
+    every `except KeyboardInterrupt` (results written, status 'interrupted') and the exit status 130
+    follow; any other SystemError is left as it is."""
+    import signal
+
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+    from diagrams.runner import advance
+    from diagrams.signals import Stopped, stop_in
+
+    class Jit(LeafSystem):
+        def __init__(self, error):
+            super().__init__()
+            self._error = error
+            self.DeclarePeriodicPublishEvent(0.1, 0.05, self._publish)
+
+        def _publish(self, context):
+            if context.get_time() > 0.2:
+                raise self._error
+
+    def run(error):
+        builder = DiagramBuilder()
+        builder.AddSystem(Jit(error))
+        diagram = builder.Build()
+        advance(Simulator(diagram), diagram, 1.0, chunk=0.1)
+
+    def wrapped(signum):
+        try:
+            raise Stopped(signum)
+        except Stopped as stop:
+            try:
+                raise SystemError("CPUDispatcher(...) returned a result with an exception set") from stop
+            except SystemError as e:
+                return e
+
+    with pytest.raises(Stopped) as caught:
+        run(wrapped(signal.SIGINT))
+    assert caught.value.signum == signal.SIGINT
+    with pytest.raises(SystemError):
+        run(SystemError("a real one"))
+    assert stop_in(wrapped(signal.SIGTERM)).signum == signal.SIGTERM and stop_in(ValueError()) is None
