@@ -85,10 +85,10 @@ def test_a_turned_plug_does_not_fit():
     assert penetrations(SocketParams(), X)
 
 
-def push_in(offset_x: float, seconds: float = 0.6) -> float:
+def push_in(offset_x: float, seconds: float = 0.6, params: SocketParams | None = None) -> float:
     """Starts the plug aligned but ``offset_x`` across the blades' thickness, its blade tips 3 mm out of
     the face, pushes it with 2 N; returns how deep the blades went into the face [m]."""
-    params = SocketParams()
+    params = params or SocketParams()
     diagram, plant, body = socket_and_plug(params, push=2.0, time_step=1e-3)
     simulator = Simulator(diagram)
     plant_context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
@@ -106,3 +106,11 @@ def test_an_aligned_plug_pushed_along_the_axis_goes_in():
 def test_a_plug_off_by_more_than_the_slot_is_stopped_by_the_face():
     # 2.5 mm across: the blade tip lands on the face beside its slot (slot 2.2 mm wide).
     assert push_in(BLADE_THICKNESS + 1.0e-3) < 1e-3  # (the point contact's compliance: about 0.5 mm)
+
+
+def test_rounded_blade_tips_find_a_slot_that_square_ones_miss():
+    """1.0 mm across the blades (0.35 mm of clearance): square tips stop on the face, the default rounded
+    ones (a 0.5 mm chamfer) ride into the slot."""
+    square = SocketParams(blade_chamfer=0.0, blade_corner=0.0)
+    assert push_in(1.0e-3, params=square) < 1e-3
+    assert push_in(1.0e-3) > 0.9 * BLADE_LENGTH
