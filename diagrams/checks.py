@@ -6,7 +6,7 @@ import math
 import os
 from pathlib import Path
 
-from ckm_drake.params import require_finite
+from ckm_drake.params import require_finite, validate_robot_params
 from ckm_drake.plant import PlantParams
 from systems.sim_camera import SimCameraConfig
 
@@ -100,6 +100,14 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
             raise ValueError(f"{prefix}{name} = {getattr(c, name)}; allowed: 3 numbers")
     if not 0 <= c.seed < 2**32:
         raise ValueError(f"{prefix}seed = {c.seed}; allowed: 0 to 2^32 - 1")
+
+
+def check_rig(s) -> None:
+    """What every experiment's scenario holds: its ``station``, ``robot``, ``plant`` and ``camera``."""
+    check_station(s.station)
+    validate_robot_params(s.robot)
+    check_plant(s.plant)
+    check_camera(s.camera)
 
 
 def check_station(s) -> None:

@@ -222,10 +222,9 @@ def _points(text: str) -> list[int]:
     return points
 
 
-def _heart_scenario(args):
-    """The scenario with the command line's station shorthands applied, checked."""
-    from diagrams.experiments.heart.scenario import load_scenario, validate_scenario
-
+def _experiment_scenario(args, load_scenario, validate_scenario):
+    """An experiment's scenario from --scenario and --scenario-text, with --robot and the command line's
+    station shorthands applied, checked."""
     if args.scenario is not None:
         existing_file("--scenario", args.scenario)
     scenario = load_scenario(args.scenario, args.scenario_text)
@@ -250,8 +249,9 @@ def _station_shorthands(args, scenario) -> None:
 
 def cmd_heart(args) -> None:
     from diagrams.experiments.heart.experiment import run_heart
+    from diagrams.experiments.heart.scenario import load_scenario, validate_scenario
 
-    scenario = _heart_scenario(args)
+    scenario = _experiment_scenario(args, load_scenario, validate_scenario)
     points = _points(args.points)
     json_file = _json_file(args)
     writable_dir("--out", args.out)
@@ -265,13 +265,7 @@ def cmd_plug(args) -> None:
     from diagrams.experiments.plug.experiment import nominal_start, run_plug
     from diagrams.experiments.plug.scenario import load_scenario, validate_scenario
 
-    if args.scenario is not None:
-        existing_file("--scenario", args.scenario)
-    scenario = load_scenario(args.scenario, args.scenario_text)
-    if args.robot is not None:
-        scenario.robot = _params(args)
-    _station_shorthands(args, scenario)
-    validate_scenario(scenario)
+    scenario = _experiment_scenario(args, load_scenario, validate_scenario)
     model = existing_file("--model", args.model)
     json_file = _json_file(args)
     writable_dir("--out", args.out)

@@ -3,9 +3,9 @@
 import dataclasses
 from pathlib import Path
 
-from ckm_drake.params import RobotParams, validate_robot_params
+from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
-from diagrams.checks import check_camera, check_fields, check_plant, check_range, check_station
+from diagrams.checks import check_fields, check_range, check_rig
 from diagrams.scenario_yaml import load_typed
 from diagrams.stations import StationConfig
 from systems.sim_camera import SimCameraConfig
@@ -72,10 +72,7 @@ def load_scenario(path: str | Path | None = None, text: str | None = None) -> He
 
 def validate_scenario(s: HeartScenario) -> None:
     """Raises ValueError naming the first field that makes no physical sense, with its allowed range."""
-    check_station(s.station)
-    validate_robot_params(s.robot)
-    check_plant(s.plant)
-    check_camera(s.camera)
+    check_rig(s)
     check_fields(
         s,
         "",

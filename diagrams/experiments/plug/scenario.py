@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from ckm_drake.params import RobotParams, validate_robot_params
+from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
 from ckm_drake.socket_plug import SocketParams
-from diagrams.checks import check_camera, check_fields, check_plant, check_station
+from diagrams.checks import check_fields, check_rig
 from diagrams.scenario_yaml import load_typed
 from diagrams.stations import StationConfig
 from systems.pneumatic_gripper import GripperParams
@@ -126,10 +126,7 @@ def load_scenario(path: str | Path | None = None, text: str | None = None) -> Pl
 
 def validate_scenario(s: PlugScenario) -> None:
     """Raises ValueError naming the first field that makes no physical sense, with its allowed range."""
-    check_station(s.station)
-    validate_robot_params(s.robot)
-    check_plant(s.plant)
-    check_camera(s.camera)
+    check_rig(s)
     check_fields(
         s.socket,
         "socket.",
