@@ -80,20 +80,31 @@ def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points:
     from ``tries`` samples and fitted to those points by least squares: a wall plate that fills only part
     of the ring, 6-7 mm proud of the wall, tilted a fit of all its points by 2-3 degrees."""
     h, w = depth.shape
-    X0, Y0, X1, Y1 = _grow(box, 0.6, w, h)
     x0, y0, x1, y1 = _grow(box, 0.15, w, h)
-    v, u = np.mgrid[Y0:Y1, X0:X1]
-    z = depth[Y0:Y1, X0:X1]
+    u, v, z, points = _back_project(depth, intrinsics, _grow(box, 0.6, w, h))
     ring = (z > 0) & ~((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
     if ring.sum() < min_points:
         return np.full(3, np.nan), np.full(3, np.nan)
-    z = z[ring].astype(float)
-    points = np.stack(
-        [(u[ring] - intrinsics.cx) / intrinsics.fx * z, (v[ring] - intrinsics.cy) / intrinsics.fy * z, z], 1
-    )
-    threshold = inlier * max(1.0, (float(np.median(z)) / 0.3) ** 2)
-    plane = _dominant_plane(points, threshold, tries, min_points)
+    plane = _dominant_plane(points[ring], _threshold(inlier, z[ring]), tries, min_points)
     return (plane[0], plane[1]) if plane else (np.full(3, np.nan), np.full(3, np.nan))
+
+
+def _back_project(depth: np.ndarray, intrinsics: CameraIntrinsics, window):
+    """A window (x0, y0, x1, y1) of the depth image as pixel columns u, rows v, depths z and points in the
+    camera frame [m], each shaped as the window."""
+    x0, y0, x1, y1 = window
+    v, u = np.mgrid[y0:y1, x0:x1]
+    z = depth[y0:y1, x0:x1].astype(float)
+    rays = np.stack(
+        [(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones_like(z)], -1
+    )
+    return u, v, z, rays * z[..., None]
+
+
+def _threshold(inlier: float, z: np.ndarray) -> float:
+    """A plane's inlier distance at these depths: ``inlier`` out to 0.3 m, growing with Z squared beyond
+    (the stereo noise)."""
+    return inlier * max(1.0, (float(np.median(z)) / 0.3) ** 2)
 
 
 def _dominant_plane(points: np.ndarray, threshold: float, tries: int, min_points: int):
@@ -132,19 +143,11 @@ def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal,
     where a corner of it is within 3 mm of ``min_range`` (the depth's): the rest of the face, or the stub's
     root, would pass for it."""
     h, w = depth.shape
-    x0, y0, x1, y1 = _grow(box, 0.2, w, h)
-    v, u = np.mgrid[y0:y1, x0:x1]
-    z = depth[y0:y1, x0:x1].astype(float)
-    rays = np.stack(
-        [(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones_like(z)], -1
-    )
-    points = rays * z[..., None]
-    height = (points - wall_point) @ wall_normal
-    mask = (z > 0) & (height > min_height)
+    u, v, z, points = _back_project(depth, intrinsics, _grow(box, 0.2, w, h))
+    mask = (z > 0) & ((points - wall_point) @ wall_normal > min_height)
     if mask.sum() < min_points:
         return None
-    threshold = inlier * max(1.0, (float(np.median(z[mask])) / 0.3) ** 2)
-    plane = _dominant_plane(points[mask], threshold, 60, min_points)
+    plane = _dominant_plane(points[mask], _threshold(inlier, z[mask]), 60, min_points)
     if plane is None:
         return None
     normal, centre, inliers = plane
