@@ -27,7 +27,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from ckm_drake.params import RobotParams
-from diagrams.signals import stop_in
+from diagrams.signals import raise_if_stopped, stop_in
 from systems.cable_mapper import CableMapper
 from systems.velocity_kinematics import VelocityKinematics
 
@@ -201,10 +201,11 @@ def advance(
     while ctx.get_time() < end - 1e-9:
         try:
             simulator.AdvanceTo(min(end, ctx.get_time() + chunk))
-        except SystemError as e:  # a signal that landed inside a C extension: the stop it was
+        except Exception as e:  # a signal that landed inside a C extension: the stop it was
             if (stopped := stop_in(e)) is not None:
                 raise stopped from None
             raise
+        raise_if_stopped()  # one whose exception an extension dropped without a trace
         if after_chunk is not None and after_chunk(ctx):
             return
         if progress:

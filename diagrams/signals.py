@@ -17,26 +17,39 @@ class Stopped(KeyboardInterrupt):
         self.signum = signum
 
 
+_received: list[int] = []
+"""The stop signals this process has received since :func:`install_stop_handlers`."""
+
+
 def stop_in(error: BaseException | None) -> "Stopped | None":
-    """The :class:`Stopped` a signal raised somewhere under ``error``, or None. A C extension that a signal
-    handler raises inside (numba's dispatcher, compiling a kernel on its first call) returns with the
-    exception set, and Python reports a SystemError caused by it: the run was still stopped by a signal."""
+    """The stop that ``error`` really is, or None: the :class:`Stopped` a signal raised somewhere under it,
+    or, where a signal came and its exception was lost, a new one. A C extension that a signal handler
+    raises inside returns with the exception set (numba's dispatcher: a SystemError caused by it) or drops
+    it (pybind11 trying an overload's argument conversions: a TypeError of its own)."""
     seen = set()
     while error is not None and id(error) not in seen:
         if isinstance(error, Stopped):
             return error
         seen.add(id(error))
         error = error.__cause__ or error.__context__
-    return None
+    return Stopped(_received[-1]) if _received else None
+
+
+def raise_if_stopped() -> None:
+    """Raises :class:`Stopped` if a stop signal came whose exception something swallowed."""
+    if _received:
+        raise Stopped(_received[-1])
 
 
 def _raise_stopped(signum, _frame) -> None:
+    _received.append(signum)
     raise Stopped(signum)
 
 
 def install_stop_handlers() -> None:
     """Each stop signal raises :class:`Stopped` in the main thread, also where the shell started us with
     SIGINT ignored (a background job) and a robot must still stop on Ctrl-C."""
+    _received.clear()
     for signum in STOP_SIGNALS:
         signal.signal(signum, _raise_stopped)
 

@@ -128,3 +128,48 @@ def test_a_signal_that_lands_inside_a_c_extension_still_stops_the_run():
     with pytest.raises(SystemError):
         run(SystemError("a real one"))
     assert stop_in(wrapped(signal.SIGTERM)).signum == signal.SIGTERM and stop_in(ValueError()) is None
+
+
+def test_a_signal_whose_exception_an_extension_dropped_still_stops_the_run():
+    """pybind11 trying an overload's argument conversions drops the Stopped a signal raised there and
+    reports a TypeError of its own (seen in a fresh clone under SIGTERM), or nothing at all: the signal's
+    record stops the run as the signal."""
+    import signal
+
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+    from diagrams import signals
+    from diagrams.runner import advance
+
+    class Swallowing(LeafSystem):
+        def __init__(self, error, signalled=True):
+            super().__init__()
+            self._error, self._signalled = error, signalled
+            self.DeclarePeriodicPublishEvent(0.1, 0.05, self._publish)
+
+        def _publish(self, context):
+            if self._signalled and context.get_time() > 0.2 and not signals._received:
+                signals._received.append(signal.SIGTERM)  # as the handler does, its exception then lost
+                if self._error is not None:
+                    raise self._error
+
+    def run(error, signalled=True):
+        builder = DiagramBuilder()
+        builder.AddSystem(Swallowing(error, signalled))
+        diagram = builder.Build()
+        advance(Simulator(diagram), diagram, 1.0, chunk=0.1)
+
+    try:
+        for error in (TypeError("SetFromVector(): incompatible function arguments"), None):
+            with pytest.raises(signals.Stopped) as caught:
+                run(error)
+            assert caught.value.signum == signal.SIGTERM
+            signals._received.clear()
+        run(None, signalled=False)  # no signal: runs to its end
+        signals.install_stop_handlers()
+        assert signals.stop_in(TypeError()) is None  # a new command starts with none received
+    finally:
+        signals._received.clear()
+        for signum in signals.STOP_SIGNALS:
+            signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL)
