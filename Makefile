@@ -10,7 +10,7 @@ $(STAMP): pyproject.toml scripts/find_python.sh
 	echo "using $$py"; \
 	[ -x $(BIN)/python ] || "$$py" -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,notebooks]'
+	$(BIN)/python -m pip install -q -e '.[test,notebooks,ray]'
 	@touch $(STAMP)
 
 demo: $(STAMP)

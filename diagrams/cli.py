@@ -285,6 +285,59 @@ def cmd_plug(args) -> None:
     _emit(args, payload, text)
 
 
+def cmd_campaign(args) -> None:
+    from diagrams.campaign.plan import make_plan, parse_sweep
+    from diagrams.campaign.run import run_campaign
+
+    if args.experiment == "heart":
+        from diagrams.experiments.heart.scenario import load_scenario, validate_scenario
+
+        if args.task is not None:
+            raise CliError("--task goes with plug; heart takes --points")
+        cases = [{"points": n} for n in _points(args.points or "42")]
+    else:
+        from diagrams.experiments.plug.scenario import load_scenario, validate_scenario
+
+        if args.points is not None:
+            raise CliError("--points goes with heart; plug takes --task")
+        task = args.task or "both"
+        cases = [{"task": t} for t in (["unplug", "plugin"] if task == "both" else [task])]
+    if args.hardware or args.meshcat:
+        option = "--hardware" if args.hardware else "--meshcat"
+        raise CliError(f"{option}: not in a campaign (simulated, unrecorded); allowed: ckm heart|plug")
+    scenario = _experiment_scenario(args, load_scenario, validate_scenario)
+    if scenario.station.on_hardware:
+        raise CliError(f"station.backend = {scenario.station.backend!r}; allowed: 'simulated' in a campaign")
+    if args.address and args.engine != "ray":
+        raise CliError(f"--address {args.address}: goes with --engine ray")
+    if args.engine == "ray":
+        from diagrams.campaign.engines import import_ray
+
+        import_ray()  # a missing extra is refused here, before any trial
+    sweeps = [parse_sweep(text) for text in args.sweep]
+    specs = make_plan(args.experiment, scenario, validate_scenario, sweeps, cases, args.trials, args.seed)
+    if args.experiment == "plug":
+        from diagrams.experiments.plug.experiment import nominal_start
+
+        for spec in {id(s.scenario): s for s in specs}.values():  # every variant's socket reachable
+            nominal_start(spec.scenario)
+    json_file = _json_file(args)
+    writable_dir("--out", args.out)
+    plan = {
+        "sweeps": {s.field: list(s.values) for s in sweeps},
+        "cases": cases,
+        "trials_per_case": args.trials,
+        "seed": args.seed,
+        "scenario": args.scenario,
+        "scenario_text": args.scenario_text,
+    }
+    payload, text = run_campaign(
+        specs, args.out, engine=args.engine, jobs=args.jobs, address=args.address, json_path=json_file,
+        plan=plan,
+    )  # fmt: skip
+    _emit(args, payload, text)
+
+
 def cmd_emulate_teensy(args) -> None:
     import threading
 
@@ -520,6 +573,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _experiment_options(p, "trial", "of each task", "the PlugScenario's values")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="the ONNX detector (default: the shipped one)")
+    p = add(
+        "campaign",
+        cmd_campaign,
+        "many randomized trials of an experiment with parameter sweeps; resumable; local processes or Ray",
+        json_file=True,
+    )
+    p.add_argument("experiment", choices=["heart", "plug"])
+    p.add_argument("--trials", type=_integer(1, 100_000), default=5, help="trials per sweep value and case")
+    p.add_argument(
+        "--sweep", action="append", default=[], metavar="FIELD=V1,V2,...",
+        help="a scenario field and its values (repeat for a grid), e.g. plant.spring_rate=2000,8000",
+    )  # fmt: skip
+    p.add_argument("--points", help="heart: 42, 82, 162, 322, a list or all (default 42)")
+    p.add_argument("--task", choices=["unplug", "plugin", "both"], help="plug: the task (default both)")
+    p.add_argument("--engine", choices=["local", "ray"], default="local", help="local processes, or Ray")
+    p.add_argument("--address", help="with --engine ray: the cluster to join (default: start one here)")
+    _experiment_options(p, "trial", "(not in campaigns)", "the experiment's defaults")
+    p.set_defaults(out="out/campaign")
     p = add("emulate-teensy", cmd_emulate_teensy, "a Teensy emulator on a pty; prints the path to open")
     p.add_argument(
         "--link", default="/tmp/ckm-teensy", help="symlink to the live pty (default /tmp/ckm-teensy)"

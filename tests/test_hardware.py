@@ -9,6 +9,7 @@ import time
 import cv2
 import numpy as np
 import pytest
+from conftest import all_gone, descendants
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -542,45 +543,6 @@ def test_heart_dry_run_against_the_emulator(tmp_path, device):
     assert (tmp_path / "heart_42_run1.csv").stat().st_size > 0
 
 
-def _descendants(pid: int) -> set[int]:
-    """Every live process below ``pid`` (from /proc)."""
-    import os
-
-    children: dict[int, list[int]] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                continue
-            children.setdefault(ppid, []).append(int(entry))
-    found, todo = set(), [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.add(child)
-            todo.append(child)
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-def _all_gone(pids, within: float = 10.0) -> bool:
-    """True once none of ``pids`` runs (multiprocessing's resource tracker ends a moment after its parent)."""
-    deadline = time.monotonic() + within
-    while any(_alive(p) for p in pids):
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.1)
-    return True
-
-
 @pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
     """Ctrl-C, a `systemctl stop` or `timeout` (SIGTERM) and a dropped ssh session (SIGHUP) end a dry run
@@ -601,7 +563,7 @@ def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
     csv_path = tmp_path / "heart_42_run1.csv"
     while not (csv_path.exists() and csv_path.stat().st_size > 500) and time.monotonic() < deadline:
         time.sleep(0.2)  # wait until the heart run is under way
-    helpers = _descendants(proc.pid)  # the emulator
+    helpers = descendants(proc.pid)  # the emulator
     try:
         proc.send_signal(
             getattr(signal, signum)
@@ -612,7 +574,7 @@ def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
             os.killpg(proc.pid, signal.SIGKILL)  # nothing of a failed run stays behind
     assert proc.returncode == 128 + getattr(signal, signum), err
     assert f"stopped by {signum}" in err and "Traceback" not in err
-    assert helpers and _all_gone(helpers)
+    assert helpers and all_gone(helpers)
     log = (tmp_path / "teensy.log").read_text()
     assert log.rstrip().splitlines()[-1].split()[1] == "close"
     assert "COMMAND" in log and "DISABLE" in log.split("SETPOINT")[-1]  # disabled after the last set-point
@@ -643,7 +605,7 @@ def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
     csvs = [tmp_path / f"heart_42_run{k}.csv" for k in (1, 2)]
     while not all(p.exists() and p.stat().st_size > 300 for p in csvs) and time.monotonic() < deadline:
         time.sleep(0.2)  # both workers are running
-    workers = _descendants(proc.pid)
+    workers = descendants(proc.pid)
     try:
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=30)
@@ -652,7 +614,7 @@ def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "stopped by SIGTERM" in err and "Traceback" not in err
-    assert len(workers) >= 2 and _all_gone(workers)
+    assert len(workers) >= 2 and all_gone(workers)
     payload = json.loads((tmp_path / "heart.json").read_text())
     assert payload["status"].startswith("interrupted") and payload["planned_runs"] == 4
     assert payload["finished_runs"] < 4

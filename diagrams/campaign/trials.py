@@ -1,0 +1,120 @@
+"""One campaign trial in whatever process an engine gives it: the experiment's own run, its figures as a
+flat record. An error inside the trial becomes a record with the error (never lost, never raised into the
+engine); a stop signal is not an error and goes on up.
+
+What a heart trial needs once per scenario (its calibration) and a plug trial once per process (the
+detector) is kept in this process for the trials after it: both are deterministic, so a trial's result does
+not depend on which trials its process ran before it.
+"""
+
+import os
+import socket
+import time
+import traceback
+from pathlib import Path
+
+from diagrams.campaign.plan import TrialSpec
+from diagrams.checks import one_line
+from diagrams.signals import stop_in
+
+_calibrations: dict = {}
+_models: dict = {}
+
+HEART_SUCCESS = "RMSE below the paper's for its point count"
+
+
+def _flat(metrics: dict, prefix: str = "") -> dict:
+    out = {}
+    for name, value in metrics.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{name}."))
+        elif value is None or isinstance(value, bool | int | float | str):
+            out[f"{prefix}{name}"] = value
+    return out
+
+
+def _heart(spec: TrialSpec, out_dir: Path) -> tuple[bool, str, dict]:
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from ckm_drake.heart import PAPER_TABLE4
+    from diagrams.experiments.heart.experiment import calibrate, run_once
+
+    scenario, points = spec.scenario, spec.case["points"]
+    key = yaml_dump_typed(scenario)
+    if key not in _calibrations:
+        _calibrations[key] = calibrate(scenario)
+    metrics, _ = run_once(scenario, points, _calibrations[key], seed=spec.seed, out_dir=out_dir, tag=spec.key)
+    success = metrics["rmse"] < PAPER_TABLE4[points]["rmse"]
+    return success, "" if success else "RMSE at or above the paper's", metrics
+
+
+def _plug(spec: TrialSpec, out_dir: Path) -> tuple[bool, str, dict]:
+    from diagrams.cli import DEFAULT_MODEL
+    from diagrams.experiments.plug.experiment import load_model, run_trial
+
+    threshold = spec.scenario.detector_threshold
+    if threshold not in _models:
+        _models[threshold] = load_model(DEFAULT_MODEL, spec.scenario)
+    result, _ = run_trial(
+        spec.scenario, spec.case["task"], spec.seed, _models[threshold], out_dir=out_dir, tag=spec.key
+    )
+    return result.pop("success"), result.pop("reason"), result
+
+
+RUNNERS = {"heart": _heart, "plug": _plug}
+
+
+def base_record(spec: TrialSpec) -> dict:
+    return {
+        "key": spec.key,
+        "experiment": spec.experiment,
+        "variant": spec.variant,
+        "case": spec.case,
+        "seed": spec.seed,
+    }
+
+
+def error_record(spec: TrialSpec, error: str, wall: float = 0.0) -> dict:
+    """A trial that ended in an error (in the trial, or its worker lost)."""
+    return base_record(spec) | {
+        "status": "error",
+        "success": None,
+        "reason": "error",
+        "error": error,
+        "metrics": {},
+        "wall_s": wall,
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "finished_at": time.time(),
+    }
+
+
+def run_spec(args: tuple[TrialSpec, str]) -> dict:
+    """Runs the trial ``spec`` with its files in the folder ``out`` (on the machine that runs it); returns
+    its record."""
+    spec, out = args
+    out_dir = Path(out) / "trials"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    try:
+        success, reason, metrics = RUNNERS[spec.experiment](spec, out_dir)
+    except Exception as e:  # noqa: BLE001 - any error is this trial's result, with where it came from
+        if (stopped := stop_in(e)) is not None:  # a signal that landed inside a C extension: a stop
+            raise stopped from None
+        where = traceback.extract_tb(e.__traceback__)[-1]
+        return error_record(
+            spec,
+            f"{type(e).__name__}: {one_line(e)} ({Path(where.filename).name}:{where.lineno})",
+            time.perf_counter() - start,
+        )
+    return base_record(spec) | {
+        "status": "done",
+        "success": bool(success),
+        "reason": reason,
+        "error": "",
+        "metrics": _flat(metrics),
+        "wall_s": time.perf_counter() - start,
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "finished_at": time.time(),
+    }
