@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -708,8 +709,12 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(
             argv, command, f"stopped by {e}; finished results were written", 128 + e.signum, "stopped"
         )
-    except KeyboardInterrupt:
-        return _fail(argv, command, "stopped by SIGINT; finished results were written", 130, "stopped")
+    except KeyboardInterrupt as e:  # Ctrl-C, or a stop signal that an extension turned into one (Ray's)
+        signum = stopped.signum if (stopped := stop_in(e)) is not None else signal.SIGINT
+        return _fail(
+            argv, command, f"stopped by {signal.Signals(signum).name}; finished results were written",
+            128 + signum, "stopped",
+        )  # fmt: skip
     except Exception as e:  # noqa: BLE001 - every error is one line; CKM_TRACEBACK=1 shows where it came from
         if (stopped := stop_in(e)) is not None:
             return _fail(

@@ -4,6 +4,7 @@ a stop signal keeps every finished trial."""
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -156,3 +157,44 @@ def test_a_stopped_campaign_keeps_its_finished_trials_and_resumes(tmp_path, sign
         r = subprocess.run(argv, capture_output=True, text=True, timeout=600)
         assert r.returncode == 0 and f"resuming: {len(kept)} of 6 trials" in r.stderr, r.stderr
         assert len(_trials(tmp_path)) == 6
+
+
+def _ray_workers(pid: int) -> list[int]:
+    """The Ray task processes under the campaign ``pid`` (named ``ray::run_spec`` by Ray)."""
+    found = []
+    for p in descendants(pid):
+        try:
+            with open(f"/proc/{p}/cmdline", "rb") as f:
+                if f.read().startswith(b"ray::run_spec"):
+                    found.append(p)
+        except OSError:
+            pass
+    return found
+
+
+def test_on_ray_a_lost_worker_is_retried_and_a_stop_leaves_no_ray_process(tmp_path):
+    argv = [sys.executable, "-m", "diagrams.cli", "campaign", "heart", "--trials", "3", "--jobs", "2",
+            "--engine", "ray", "--scenario-text", SHORT]  # fmt: skip
+    proc = subprocess.Popen([*argv, "--out", str(tmp_path / "a")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not _ray_workers(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(1.0)  # inside a trial
+    for p in _ray_workers(proc.pid):
+        os.kill(p, signal.SIGKILL)  # the worker lost mid-trial: Ray runs the trial again elsewhere
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    trials = _trials(tmp_path / "a")
+    assert len(trials) == 3 and all(t["status"] == "done" for t in trials.values())
+
+    proc = subprocess.Popen([*argv, "--out", str(tmp_path / "b")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not _ray_workers(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    everything = descendants(proc.pid)  # Ray's own servers and its workers
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert len(everything) >= 3 and all_gone(everything, within=20)
