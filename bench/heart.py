@@ -5,11 +5,10 @@ Run: .venv/bin/python bench/heart.py [--points 42] [--duration 4]
 """
 
 import argparse
-import cProfile
-import pstats
 import time
 
 import numpy as np
+from _profile import print_parts, profile_parts
 
 from ckm_drake.heart import centred_heart
 from ckm_drake.servo import ImageToRobotMap
@@ -54,31 +53,12 @@ def main() -> None:
         return simulator
 
     simulator = fresh_simulator()
-    profile = cProfile.Profile()
-    t = time.perf_counter()
-    profile.enable()
-    simulator.AdvanceTo(0.05 + args.duration)
-    profile.disable()
-    wall = time.perf_counter() - t
-    stats = pstats.Stats(profile).stats
-    shares = {part: 0.0 for part in PARTS}
-    for (filename, _, _), (_, _, tottime, _, _) in stats.items():
-        for part, files in PARTS.items():
-            if any(filename.endswith("/" + f) for f in files):
-                shares[part] += tottime
-    # With the profiler on the run is slower; the shares are of the profiled time.
-    profiled = sum(v[2] for v in stats.values())
+    wall, shares, profiled = profile_parts(lambda: simulator.AdvanceTo(0.05 + args.duration), PARTS)
     print(
         f"heart run, {args.points} points, {args.duration:.1f} s simulated: {wall:.1f} s wall (profiled), "
         f"real-time factor {args.duration / wall:.2f}"
     )
-    for part, seconds in shares.items():
-        print(f"  {part:12s} {seconds:6.2f} s  {100 * seconds / profiled:5.1f} %")
-    rest = profiled - sum(shares.values())
-    print(
-        f"  {'plant+rest':12s} {rest:6.2f} s  {100 * rest / profiled:5.1f} %  (MultibodyPlant/SAP step, "
-        "SceneGraph, framework)"
-    )
+    print_parts(shares, profiled)
     simulator = fresh_simulator()
     t = time.perf_counter()
     simulator.AdvanceTo(0.05 + args.duration)

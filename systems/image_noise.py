@@ -21,7 +21,8 @@ class ImageNoise(LeafSystem):
     The noise is a function of (``seed``, image time), so a run is reproducible and each frame differs.
     Drawing 0.9 million normal numbers per frame costs more than rendering it, so a bank of noise images
     (Gaussian, drawn once from ``seed``) is sampled instead: each frame takes one of them at a random
-    offset, which keeps the per-pixel statistics and decorrelates consecutive frames.
+    offset, which keeps the per-pixel statistics and decorrelates consecutive frames. The output is
+    computed once per input image (it depends on the inputs only, not on the time).
     """
 
     BANK_SIZE = 12
@@ -35,7 +36,14 @@ class ImageNoise(LeafSystem):
         self._bank = None  # drawn on first use, when the image size is known
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareVectorInputPort("image_time", 1)
-        self.DeclareAbstractOutputPort("rgb_image", lambda: AbstractValue.Make(ImageRgba8U()), self._calc)
+        self.DeclareAbstractOutputPort(
+            "rgb_image",
+            lambda: AbstractValue.Make(ImageRgba8U()),
+            self._calc,
+            # Only the inputs: else every time step would draw the frame's noise again (the detector and
+            # the tracker read it at different instants of the frame).
+            prerequisites_of_calc={self._image.ticket(), self._time.ticket()},
+        )
 
     def _noise(self, height: int, width: int, rng) -> np.ndarray:
         if self._bank is None or self._bank.shape[1:3] != (height + self.MARGIN, width + self.MARGIN):

@@ -295,10 +295,11 @@ def _initial_plug_pose(diagram, context, scene: PlugScene, trial: Trial) -> None
 
 
 def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *, out_dir: Path, tag: str,
-              record: bool = False, progress=None, hardware: Hardware | None = None):  # fmt: skip
+              record: bool = False, progress=None, hardware: Hardware | None = None,
+              max_time: float | None = None):  # fmt: skip
     """One trial; writes ``{tag}.csv`` as it goes; returns (its result, its rows). On the robot
     (``hardware``) the robot is enabled for the trial only, and nothing measures the outcome: the result
-    says so."""
+    says so. ``max_time`` [s] cuts the trial short (a benchmark's first seconds; judged where it stops)."""
     trial = draw_trial(scenario, task, seed)
     columns = runner.log_columns(log_inputs())
     meshcat = runner.new_meshcat(record, frame=([-0.1, -0.2, 0.0], [0.5, 0.2, 0.7]))
@@ -322,6 +323,7 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
             return False
 
         end = scenario.settle + 6 * scenario.phase_timeout
+        end = min(end, max_time) if max_time else end
         wall = time.perf_counter()
         with (
             runner.meshcat_recording(meshcat, out_dir / f"{tag}.html"),
