@@ -98,6 +98,13 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
     for name in ("xyz", "rpy_deg"):
         if len(getattr(c, name)) != 3:
             raise ValueError(f"{prefix}{name} = {getattr(c, name)}; allowed: 3 numbers")
+    if c.render_window:
+        w = c.render_window
+        if len(w) != 4 or not (0 <= w[0] < c.cx < w[2] <= c.width and 0 <= w[1] < c.cy < w[3] <= c.height):
+            raise ValueError(
+                f"{prefix}render_window = {w}; allowed: [] or [x0, y0, x1, y1] px inside the "
+                f"{c.width} x {c.height} image, around the principal point ({c.cx}, {c.cy})"
+            )
     if not 0 <= c.seed < 2**32:
         raise ValueError(f"{prefix}seed = {c.seed}; allowed: 0 to 2^32 - 1")
 

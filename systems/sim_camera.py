@@ -24,6 +24,7 @@ from ckm_drake.servo import CameraIntrinsics
 from systems.camera_sampler import CameraSampler
 from systems.d435i_depth import D435iDepth
 from systems.image_noise import ImageNoise
+from systems.windowed_camera import WindowedCamera
 
 RENDERER = "ckm_vtk"
 
@@ -60,6 +61,11 @@ class SimCameraConfig:
     depth_fx: float = 0.0
     """Focal length of the depth stream before alignment [px], which sets its noise (0: the colour
     stream's fx); a D435i's depth at 848 x 480 has about 420, at 424 x 240 about 220."""
+    render_window: list[float] = dataclasses.field(default_factory=list)
+    """[x0, y0, x1, y1] px, containing the principal point: a fixed camera (parent 'world', colour only)
+    renders only this window again each frame while what moves in the scene (the station's
+    ``moving_points``) is inside it, the whole frame otherwise (``systems/windowed_camera.py``); [] for
+    whole frames always."""
 
     def intrinsics(self) -> CameraIntrinsics:
         """The intrinsics in the detectors' convention (OpenCV's: pixel (0, 0) is centred at (0, 0))."""
@@ -70,10 +76,12 @@ class SimCameraConfig:
 
 
 def add_sim_camera(
-    builder: DiagramBuilder, plant, scene_graph, config: SimCameraConfig, name: str = "camera0"
-):
+    builder: DiagramBuilder, plant, scene_graph, config: SimCameraConfig, name: str = "camera0",
+    moving_points=None,
+):  # fmt: skip
     """Adds the camera (and a VTK renderer if the scene graph has none); returns (rgb port, time port), and
-    with ``config.depth`` the depth port as a third."""
+    with ``config.depth`` the depth port as a third. With ``config.render_window``, ``moving_points`` is
+    the output port of the world positions of what moves in view (3 numbers each)."""
     if not config.fps > 0:
         raise ValueError(f"SimCameraConfig.fps = {config.fps}; allowed: > 0")
     config.intrinsics()  # validates the intrinsics
@@ -94,9 +102,26 @@ def add_sim_camera(
     )
     sensor = builder.AddNamedSystem(f"{name}.sensor", sensor)
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    sampler = builder.AddNamedSystem(f"{name}.sampler", CameraSampler(1.0 / config.fps))
-    builder.Connect(sensor.color_image_output_port(), sampler.GetInputPort("rgb_image"))
-    rgb, stamp = sampler.GetOutputPort("rgb_image"), sampler.GetOutputPort("image_time")
+    if config.render_window:
+        if moving_points is None or config.parent_frame != "world" or config.depth:
+            raise ValueError(
+                f"camera.render_window = {config.render_window}; allowed: [] here (it needs a fixed camera, "
+                "no depth, and a scene that says what moves)"
+            )
+        windowed = builder.AddNamedSystem(
+            f"{name}.windowed",
+            WindowedCamera(
+                ColorRenderCamera(core, False), body_id, X_BC, 1.0 / config.fps, config.render_window,
+                num_points=moving_points.size() // 3,
+            ),
+        )  # fmt: skip
+        builder.Connect(scene_graph.get_query_output_port(), windowed.GetInputPort("query_object"))
+        builder.Connect(moving_points, windowed.GetInputPort("moving_points"))
+        rgb, stamp = windowed.GetOutputPort("rgb_image"), windowed.GetOutputPort("image_time")
+    else:
+        sampler = builder.AddNamedSystem(f"{name}.sampler", CameraSampler(1.0 / config.fps))
+        builder.Connect(sensor.color_image_output_port(), sampler.GetInputPort("rgb_image"))
+        rgb, stamp = sampler.GetOutputPort("rgb_image"), sampler.GetOutputPort("image_time")
     if config.noise_std > 0:
         noise = builder.AddNamedSystem(f"{name}.noise", ImageNoise(config.noise_std, config.seed))
         builder.Connect(rgb, noise.GetInputPort("rgb_image"))

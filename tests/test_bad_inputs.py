@@ -212,6 +212,11 @@ BAD = [
         ["heart", "--scenario-text", "{plant: {slider_kp: 1e30}}"],
         "plant.slider_kp = 1e+30; allowed: 1 to 1e+08",
     ),
+    (
+        ["heart", "--scenario-text", "{camera: {render_window: [0, 0, 10, 10]}}"],
+        "camera.render_window = [0.0, 0.0, 10.0, 10.0]; allowed: [] or [x0, y0, x1, y1] px inside the",
+    ),
+    (["heart", "--scenario-text", "{render_margin: -1}"], "render_margin = -1.0; allowed: 0 to 1000"),
     (["heart", "--scenario-text", "{first_points: 500}"], "first_points = 500; allowed: 0 to 322"),
     (["heart", "--scenario-text", "{robot: {modules: [{num_plates: 1000}, {}, {}]}}"], "num_plates = 1000"),
     (

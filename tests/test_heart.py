@@ -135,3 +135,23 @@ def test_short_heart_run_converges_and_writes_its_files(tmp_path, controller):
     est = np.stack([col["est_x"], col["est_y"], col["est_z"]], 1)
     tip = np.stack([col["tip_x"], col["tip_y"], col["tip_z"]], 1)
     assert np.abs(tip[:, 2] - 0.67).max() < 0.01 and np.linalg.norm(est - tip, axis=1).max() < 0.02
+
+
+def test_rendering_only_what_the_camera_sees_changes_nothing(tmp_path):
+    """The heart window and the robot hidden under the screen (render_margin 16, the default) against whole
+    frames of the whole scene (render_margin 0): the same frames logged, to the last digit."""
+    short = (
+        "{heart_duration: 12.0, first_points: 6, approach_time: 1.0, calibration_offsets: [-0.01, 0.01],"
+        " calibration_settle: 0.4, render_margin: %s}"
+    )
+    logs = []
+    for margin in (0, 16):
+        out = tmp_path / str(margin)
+        r = subprocess.run(
+            [sys.executable, "-m", "diagrams.cli", "heart", "--points", "42", "--runs", "1", "--jobs", "1",
+             "--out", str(out), "--scenario-text", short % margin],
+            capture_output=True, text=True,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        logs.append((out / "heart_42_run1.csv").read_text())
+    assert len(logs[0].splitlines()) > 60 and logs[0] == logs[1]

@@ -86,6 +86,7 @@ camera:
   depth_min_range: 0.28
   depth_max_range: 3.0
   depth_fx: 0.0
+  render_window: []
 laser_to_screen: 0.15
 camera_to_screen: 0.23
 heart_duration: 12.0
@@ -100,4 +101,5 @@ control_rate: 100.0
 slider_max_rate: 0.05
 calibration_offsets: [-0.012, 0.0, 0.012]
 calibration_settle: 1.0
+render_margin: 16.0
 meshcat_publish_period: 0.06666666666666667

@@ -32,7 +32,7 @@ from systems.sim_camera import SimCameraConfig, add_sim_camera
 from systems.slider_actuation import SliderActuation
 from systems.slider_state_estimator import SliderStateEstimator
 
-Scene = Callable[[DiagramBuilder, CkmPlant], None]
+Scene = Callable[[DiagramBuilder, CkmPlant], object]
 """Adds an experiment's objects (and their ``truth.*`` outputs) to the station being built. A scene with
 an ``add_bodies(plant)`` method also adds bodies and constraints before the plant is finalized."""
 
@@ -84,10 +84,9 @@ def add_sim_station(
         builder.Connect(reader.GetOutputPort("slider_positions"), estimator.GetInputPort("slider_status"))
         builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
         builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
-    if scene is not None:
-        scene(builder, ckm)
+    moving = scene(builder, ckm) if scene is not None else None  # what moves in view, if the scene says
     if camera is not None:
-        rgb, stamp, *depth = add_sim_camera(builder, plant, scene_graph, camera, "camera0")
+        rgb, stamp, *depth = add_sim_camera(builder, plant, scene_graph, camera, "camera0", moving)
         builder.ExportOutput(rgb, "camera0.rgb_image")
         builder.ExportOutput(stamp, "camera0.image_time")
         if depth:

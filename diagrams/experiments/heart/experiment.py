@@ -25,7 +25,7 @@ from ckm_drake.servo import FeatureMeasurement, Gain, ImageToRobotMap, fit_image
 from diagrams import runner
 from diagrams.experiments.heart.report import average, format_table, plot_run, scenario_summary
 from diagrams.experiments.heart.scenario import HeartScenario
-from diagrams.experiments.heart.scene import screen_scene
+from diagrams.experiments.heart.scene import screen_hides_below, screen_scene
 from diagrams.stations import make_station
 from diagrams.stations.session import Hardware, hardware_session
 from systems.eye_to_hand_servo import EyeToHandServo
@@ -45,10 +45,17 @@ def screen_height(scenario: HeartScenario) -> float:
     return float(X_WE[2, 3]) + scenario.laser_to_screen
 
 
-def camera_config(scenario: HeartScenario, seed: int) -> SimCameraConfig:
-    """The fixed camera, camera_to_screen above the screen, with this run's noise seed."""
+def camera_config(scenario: HeartScenario, seed: int, points=None) -> SimCameraConfig:
+    """The fixed camera, camera_to_screen above the screen, with this run's noise seed; with the heart's
+    ``points`` [px] and a ``render_margin``, rendered again each frame only around them (where the dot
+    is, the one thing that moves in its view) unless the scenario gives its own window."""
     xyz = [0.0, 0.0, screen_height(scenario) + scenario.camera_to_screen]
-    return dataclasses.replace(scenario.camera, seed=seed, xyz=xyz)
+    cam = dataclasses.replace(scenario.camera, seed=seed, xyz=xyz)
+    if points is not None and scenario.render_margin > 0 and not cam.render_window:
+        p = np.vstack([np.asarray(points, float).reshape(-1, 2), [[cam.cx, cam.cy]]])
+        lo, hi = np.floor(p.min(0) - scenario.render_margin), np.ceil(p.max(0) + scenario.render_margin)
+        cam.render_window = [max(0.0, lo[0]), max(0.0, lo[1]), min(cam.width, hi[0]), min(cam.height, hi[1])]
+    return cam
 
 
 def _features(m: FeatureMeasurement) -> list[float]:
@@ -126,7 +133,7 @@ def build(
     calibration rig, whose ``arc_command`` input takes the arc parameters to hold. The reference visits
     ``points`` in ``duration`` [s] (default: the whole heart's). Returns (diagram, camera config)."""
     builder = DiagramBuilder()
-    cam = camera_config(scenario, seed)
+    cam = camera_config(scenario, seed, points if image_map is not None else None)
     station = builder.AddNamedSystem(
         "station",
         make_station(
@@ -136,7 +143,10 @@ def build(
             cam,
             control_period=1.0 / scenario.control_rate,
             hardware=hardware,
-            scene=screen_scene(screen_height(scenario)),
+            scene=screen_scene(
+                screen_height(scenario),
+                hide_robot=scenario.render_margin > 0 and screen_hides_below(cam, screen_height(scenario)),
+            ),
             meshcat=meshcat,
             meshcat_publish_period=scenario.meshcat_publish_period,
         ),

@@ -58,6 +58,12 @@ class HeartScenario:
     """Tip offsets along x and y of the calibration grid [m]."""
     calibration_settle: float = 1.0
     """Settling time at each calibration pose [s]."""
+    render_margin: float = 16.0
+    """The camera renders only what it can see: each frame only the heart's bounding box grown by this
+    much [px] (the whole frame whenever the dot is outside it: nothing else on the screen moves), and
+    not the robot where the screen hides it from the camera (``scene.screen_hides_below``). 0: whole
+    frames of the whole scene. The images are the same either way (tested; the windowed camera also
+    checks itself against a whole frame once a second)."""
     meshcat_publish_period: float = 1 / 15
     """Period of the Meshcat drawing in a recording [s]."""
 
@@ -86,6 +92,7 @@ def validate_scenario(s: HeartScenario) -> None:
             "slider_max_rate": (1e-4, 0.2, "m/s"),
             "calibration_settle": (0.05, 10.0, "s"),
             "meshcat_publish_period": (1e-3, 1.0, "s"),
+            "render_margin": (0.0, 1000.0, "px (0: whole frames)"),
         },
         choices={"controller": CONTROLLERS, "reference": REFERENCES},
     )
