@@ -1,5 +1,6 @@
 """Pixel noise on a rendered image."""
 
+import cv2
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -49,9 +50,8 @@ class ImageNoise(LeafSystem):
         if self._bank is None or self._bank.shape[1:3] != (height + self.MARGIN, width + self.MARGIN):
             bank_rng = np.random.default_rng(self._seed)
             shape = (self.BANK_SIZE, height + self.MARGIN, width + self.MARGIN, 3)
-            self._bank = np.rint(self._std * bank_rng.standard_normal(shape, dtype=np.float32)).astype(
-                np.int16
-            )
+            self._bank = np.zeros((*shape[:3], 4), np.int16)  # no noise on alpha
+            self._bank[..., :3] = np.rint(self._std * bank_rng.standard_normal(shape, dtype=np.float32))
         k, dy, dx = rng.integers(self.BANK_SIZE), rng.integers(self.MARGIN), rng.integers(self.MARGIN)
         return self._bank[k, dy : dy + height, dx : dx + width]
 
@@ -60,9 +60,8 @@ class ImageNoise(LeafSystem):
         noisy = ImageRgba8U(image.width(), image.height())
         if self._std > 0 and image.width() > 0:
             rng = np.random.default_rng([self._seed, int(round(self._time.Eval(context)[0] * 1e6))])
-            rgb = image.data[:, :, :3].astype(np.int16) + self._noise(image.height(), image.width(), rng)
-            noisy.mutable_data[:, :, :3] = np.clip(rgb, 0, 255).astype(np.uint8)
-            noisy.mutable_data[:, :, 3] = image.data[:, :, 3]
+            noise = self._noise(image.height(), image.width(), rng)
+            noisy.mutable_data[:] = cv2.add(image.data, noise, dtype=cv2.CV_8U)  # saturates at 0 and 255
         else:
             noisy.mutable_data[:] = image.data
         output.set_value(noisy)
