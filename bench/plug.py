@@ -2,7 +2,9 @@
 detect, align: the camera renders colour and depth and YOLO and the tracker run every frame), and the share
 of time spent in rendering, detection, tracking, control and the plant.
 
-Run: .venv/bin/python bench/plug.py [--task plugin] [--duration 6] [--seed 1]
+Run: .venv/bin/python bench/plug.py [--task plugin] [--duration 8] [--seed 1] [--compare YAML]
+(--compare: the same with these scenario fields too, in the same run, and the ratio; e.g. a 320 x 240
+colour stream: '{camera: {width: 320, height: 240, fx: 307.5, fy: 307.5, cx: 160.0, cy: 120.0}}')
 """
 
 import argparse
@@ -43,8 +45,18 @@ def main() -> None:
     parser.add_argument("--task", choices=["unplug", "plugin"], default="plugin")
     parser.add_argument("--duration", type=float, default=8.0, help="simulated seconds")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--compare", help="scenario YAML to time against the default in the same run")
     args = parser.parse_args()
-    scenario = load_scenario()
+    factors = [time_trial(args, None)]
+    if args.compare:
+        factors.append(time_trial(args, args.compare))
+        print(f"real-time factor with {args.compare}: {factors[1] / factors[0]:.2f}x the default's")
+
+
+def time_trial(args, text: str | None) -> float:
+    """Times the first ``args.duration`` s of a trial, profiled and plain; returns the plain real-time
+    factor."""
+    scenario = load_scenario(text=text)
     model = load_model(DEFAULT_MODEL, scenario)
     with tempfile.TemporaryDirectory() as tmp:
 
@@ -59,11 +71,13 @@ def main() -> None:
         plain = time.perf_counter() - t
     simulated = result["sim_time_s"]
     print(
-        f"{args.task} trial, seed {args.seed}, {simulated:.1f} s simulated (phase reached: "
-        f"{result['phase_reached']}): {wall:.1f} s wall (profiled), real-time factor {simulated / wall:.2f}"
+        f"{args.task} trial ({text or 'default scene'}), seed {args.seed}, {simulated:.1f} s simulated "
+        f"(phase reached: {result['phase_reached']}): {wall:.1f} s wall (profiled), real-time factor "
+        f"{simulated / wall:.2f}"
     )
     print_parts(shares, profiled)
-    print(f"without the profiler: {plain:.1f} s wall, real-time factor {simulated / plain:.2f}")
+    print(f"  without the profiler: {plain:.1f} s wall, real-time factor {simulated / plain:.2f}")
+    return simulated / plain
 
 
 if __name__ == "__main__":
