@@ -9,6 +9,18 @@ import cProfile
 import pstats
 import time
 
+ACTUATION = [
+    "velocity_kinematics.py",
+    "cable_mapper.py",
+    "resolved_rates.py",
+    "kinematics.py",
+    "cables.py",
+    "limits.py",
+    "slider_actuation.py",
+    "slider_state_estimator.py",
+]
+"""The shared actuation chain's files (velocity kinematics to the sliders), in every experiment's control."""
+
 
 def profile_parts(run, parts: dict[str, list[str]]) -> tuple[float, dict[str, float], float]:
     """Runs ``run()`` profiled; returns (its wall time, seconds per part, all profiled seconds). The

@@ -9,7 +9,7 @@ import argparse
 import time
 
 import numpy as np
-from _profile import print_parts, profile_parts
+from _profile import ACTUATION, print_parts, profile_parts
 
 from ckm_drake.heart import centred_heart
 from ckm_drake.servo import ImageToRobotMap
@@ -21,18 +21,7 @@ PARTS = {
     "rendering": ["camera_sampler.py", "windowed_camera.py"],
     "image noise": ["image_noise.py"],
     "detection": ["laser_dot_detector.py", "laser_dot.py"],
-    "control": [
-        "eye_to_hand_servo.py",
-        "velocity_kinematics.py",
-        "cable_mapper.py",
-        "resolved_rates.py",
-        "kinematics.py",
-        "cables.py",
-        "limits.py",
-        "heart_reference.py",
-        "slider_actuation.py",
-        "slider_state_estimator.py",
-    ],
+    "control": ["eye_to_hand_servo.py", "heart_reference.py", *ACTUATION],
 }
 
 

@@ -12,7 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _profile import print_parts, profile_parts
+from _profile import ACTUATION, print_parts, profile_parts
 
 from diagrams.cli import DEFAULT_MODEL
 from diagrams.experiments.plug.experiment import load_model, run_trial
@@ -23,19 +23,7 @@ PARTS = {
     "image noise": ["image_noise.py"],
     "detection": ["yolo_detector.py", "yolo.py", "onnxruntime_inference_collection.py"],
     "tracking": ["target_tracker.py", "tracking_point.py", "target_measurement.py"],
-    "control": [
-        "plug_task_sequencer.py",
-        "plug_task.py",
-        "camera_twist_to_base.py",
-        "velocity_kinematics.py",
-        "cable_mapper.py",
-        "resolved_rates.py",
-        "kinematics.py",
-        "cables.py",
-        "limits.py",
-        "slider_actuation.py",
-        "slider_state_estimator.py",
-    ],
+    "control": ["plug_task_sequencer.py", "plug_task.py", "camera_twist_to_base.py", *ACTUATION],
     "scene": ["plug_retention.py", "pneumatic_gripper.py", "scene.py"],
 }
 
