@@ -81,24 +81,29 @@ def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points:
     of the ring, 6-7 mm proud of the wall, tilted a fit of all its points by 2-3 degrees."""
     h, w = depth.shape
     x0, y0, x1, y1 = _grow(box, 0.15, w, h)
-    u, v, z, points = _back_project(depth, intrinsics, _grow(box, 0.6, w, h))
+    u, v, z = _back_project(depth, intrinsics, _grow(box, 0.6, w, h))
     ring = (z > 0) & ~((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
     if ring.sum() < min_points:
         return np.full(3, np.nan), np.full(3, np.nan)
-    plane = _dominant_plane(points[ring], _threshold(inlier, z[ring]), tries, min_points)
+    points = _points(u, v, z, intrinsics, ring)
+    plane = _dominant_plane(points, _threshold(inlier, z[ring]), tries, min_points)
     return (plane[0], plane[1]) if plane else (np.full(3, np.nan), np.full(3, np.nan))
 
 
 def _back_project(depth: np.ndarray, intrinsics: CameraIntrinsics, window):
-    """A window (x0, y0, x1, y1) of the depth image as pixel columns u, rows v, depths z and points in the
-    camera frame [m], each shaped as the window."""
+    """A window (x0, y0, x1, y1) of the depth image as pixel columns u, rows v and depths z, each shaped as
+    the window (:func:`_points` makes the points of the pixels wanted)."""
     x0, y0, x1, y1 = window
     v, u = np.mgrid[y0:y1, x0:x1]
-    z = depth[y0:y1, x0:x1].astype(float)
-    rays = np.stack(
-        [(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones_like(z)], -1
+    return u, v, depth[y0:y1, x0:x1].astype(float)
+
+
+def _points(u, v, z, intrinsics: CameraIntrinsics, mask) -> np.ndarray:
+    """The points in the camera frame [m] (N x 3) of the pixels where ``mask`` holds."""
+    z = z[mask]
+    return np.stack(
+        [(u[mask] - intrinsics.cx) / intrinsics.fx * z, (v[mask] - intrinsics.cy) / intrinsics.fy * z, z], -1
     )
-    return u, v, z, rays * z[..., None]
 
 
 def _threshold(inlier: float, z: np.ndarray) -> float:
@@ -143,15 +148,17 @@ def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal,
     where a corner of it is within 3 mm of ``min_range`` (the depth's): the rest of the face, or the stub's
     root, would pass for it."""
     h, w = depth.shape
-    u, v, z, points = _back_project(depth, intrinsics, _grow(box, 0.2, w, h))
-    mask = (z > 0) & ((points - wall_point) @ wall_normal > min_height)
-    if mask.sum() < min_points:
+    u, v, z = _back_project(depth, intrinsics, _grow(box, 0.2, w, h))
+    seen = z > 0
+    points = _points(u, v, z, intrinsics, seen)
+    proud = (points - wall_point) @ wall_normal > min_height
+    if proud.sum() < min_points:
         return None
-    plane = _dominant_plane(points[mask], _threshold(inlier, z[mask]), 60, min_points)
+    plane = _dominant_plane(points[proud], _threshold(inlier, z[seen][proud]), 60, min_points)
     if plane is None:
         return None
     normal, centre, inliers = plane
-    us, vs = u[mask][inliers], v[mask][inliers]
+    us, vs = u[seen][proud][inliers], v[seen][proud][inliers]
     (u0, u1), (v0, v1) = np.percentile(us, [2, 98]), np.percentile(vs, [2, 98])
     corners = [plane_depth(normal, centre, intrinsics, (a, b)) for a in (u0, u1) for b in (v0, v1)]
     if min(corners) < min_range + 3e-3:
