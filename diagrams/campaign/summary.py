@@ -159,6 +159,7 @@ def plot(path: Path, experiment: str, groups: list[dict], sweep_fields: list[str
         ax.set_title(name, fontsize=9)
         ax.set_xlabel(x_field or "case", fontsize=8)
         ax.tick_params(labelsize=7)
+        ax.tick_params(axis="x", labelrotation=30)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=6)
     fig.tight_layout()
