@@ -57,3 +57,26 @@ def test_the_unplug_align_goal_keeps_the_plug_inside_the_depth_range():
     assert align_standoff(s, "plugin") == s.standoff
     far = load_scenario(text="{standoff: 0.15}")
     assert align_standoff(far, "unplug") == 0.15  # already far enough
+
+
+def test_the_extended_gripper_rig_shortens_the_blind_end_of_the_unplug_stroke():
+    """diagrams/scenarios/plug_extended_gripper.yaml: its start is reachable, and the last stretch of the
+    unplug stroke, where the plug's back face is nearer than the depth's minimum range and the servo goes
+    blind, is 2.3 cm long instead of the default rig's 8.2 cm."""
+    from pathlib import Path
+
+    from diagrams.experiments.plug.experiment import X_TC, X_TG, nominal_start, target_offset
+    from diagrams.experiments.plug.scenario import load_scenario
+
+    def face_z_at_grasp(s) -> float:
+        X_CG = (X_TC(s).inverse() @ X_TG(s)).GetAsMatrix4()
+        return float((X_CG @ [0.0, 0.0, target_offset(s, "unplug"), 1.0])[2])
+
+    path = Path(__file__).parents[1] / "diagrams" / "scenarios" / "plug_extended_gripper.yaml"
+    rig = load_scenario(path)
+    assert rig.robot.tools.gripper.xyz == [0.0, 0.0, 0.12] and rig.retreat == 0.12
+    assert rig.robot.tools.camera.rpy_deg == load_scenario().robot.tools.camera.rpy_deg  # the rest kept
+    nominal_start(rig)  # reachable: raises where it is not
+    blind = rig.camera.depth_min_range - face_z_at_grasp(rig)
+    default_blind = load_scenario().camera.depth_min_range - face_z_at_grasp(load_scenario())
+    assert blind == pytest.approx(0.023, abs=1e-3) and default_blind == pytest.approx(0.082, abs=1e-3)
