@@ -66,7 +66,9 @@ def run_campaign(specs: list[TrialSpec], out_dir: str | Path, *, engine: str = "
     start = time.monotonic()
     items = [(s, str(out)) for s in todo]
     try:
-        if engine == "ray":
+        if not todo:
+            results = []  # nothing to run: no engine started
+        elif engine == "ray":
             results = engines.ray(
                 run_spec, items, jobs, address, lambda item, message: error_record(item[0], message)
             )
