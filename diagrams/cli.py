@@ -317,11 +317,13 @@ def cmd_campaign(args) -> None:
         import_ray()  # a missing extra is refused here, before any trial
     sweeps = [parse_sweep(text) for text in args.sweep]
     specs = make_plan(args.experiment, scenario, validate_scenario, sweeps, cases, args.trials, args.seed)
+    prepared = {}
     if args.experiment == "plug":
-        from diagrams.experiments.plug.experiment import nominal_start
+        from diagrams.experiments.plug.experiment import nominal_start, solved_starts
 
         for spec in {id(s.scenario): s for s in specs}.values():  # every variant's socket reachable
             nominal_start(spec.scenario)
+        prepared = solved_starts()  # the workers use these, not a search of their own
     json_file = _json_file(args)
     writable_dir("--out", args.out)
     plan = {
@@ -334,7 +336,7 @@ def cmd_campaign(args) -> None:
     }
     payload, text = run_campaign(
         specs, args.out, engine=args.engine, jobs=args.jobs, address=args.address, json_path=json_file,
-        plan=plan,
+        plan=plan, prepared=prepared,
     )  # fmt: skip
     _emit(args, payload, text)
 
@@ -695,6 +697,11 @@ def _fail(argv: list[str], command: str, message: str, status: int = 2, kind: st
     return status
 
 
+def _stopped(argv: list[str], command: str, stop: Stopped) -> int:
+    message = f"stopped by {stop}; finished results were written"
+    return _fail(argv, command, message, 128 + stop.signum, "stopped")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = _join_number_lists(list(sys.argv[1:] if argv is None else argv))
     command = next((a for a in argv if not a.startswith("-")), "")
@@ -705,22 +712,11 @@ def main(argv: list[str] | None = None) -> int:
         args.func(args)
     except SystemExit as e:  # --help
         return int(e.code or 0)
-    except Stopped as e:
-        return _fail(
-            argv, command, f"stopped by {e}; finished results were written", 128 + e.signum, "stopped"
-        )
-    except KeyboardInterrupt as e:  # Ctrl-C, or a stop signal that an extension turned into one (Ray's)
-        signum = stopped.signum if (stopped := stop_in(e)) is not None else signal.SIGINT
-        return _fail(
-            argv, command, f"stopped by {signal.Signals(signum).name}; finished results were written",
-            128 + signum, "stopped",
-        )  # fmt: skip
+    except KeyboardInterrupt as e:  # a stop signal, Ctrl-C, or a signal an extension turned into one (Ray)
+        return _stopped(argv, command, stop_in(e) or Stopped(signal.SIGINT))
     except Exception as e:  # noqa: BLE001 - every error is one line; CKM_TRACEBACK=1 shows where it came from
         if (stopped := stop_in(e)) is not None:
-            return _fail(
-                argv, command, f"stopped by {stopped}; finished results were written", 128 + stopped.signum,
-                "stopped",
-            )  # fmt: skip
+            return _stopped(argv, command, stopped)
         if os.environ.get("CKM_TRACEBACK"):
             raise
         from ckm_drake.arc import UnreachableError

@@ -93,7 +93,7 @@ class WindowedCamera(LeafSystem):
 
     def _update(self, context, state) -> None:
         query = self._query.Eval(context)
-        t, checked, full_frames, off = context.get_discrete_state(self._clock).value()
+        _, checked, full_frames, off = context.get_discrete_state(self._clock).value()
         previous = context.get_abstract_state(self._image).get_value()
         now = context.get_time()
         windowed = previous.width() > 0 and not off and self.inside(self._points.Eval(context))

@@ -37,11 +37,11 @@ def ray(func: Callable, items: Iterable, jobs: int, address: str | None, on_lost
     yields ``on_lost(item, message)``."""
     ray = import_ray()
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-    options = {"include_dashboard": False, "logging_level": "warning", "log_to_driver": False}
+    quiet = {"logging_level": "warning", "log_to_driver": False}
     if address:
-        ray.init(address=address, logging_level="warning", log_to_driver=False)
+        ray.init(address=address, **quiet)
     else:
-        ray.init(num_cpus=jobs, **options)
+        ray.init(num_cpus=jobs, include_dashboard=False, **quiet)
     for s, handler in handlers.items():  # ours, not Ray's: a stop signal ends the campaign the same way
         signal.signal(s, handler)
     pending: dict = {}

@@ -44,8 +44,9 @@ class CampaignProgress:
 
 def run_campaign(specs: list[TrialSpec], out_dir: str | Path, *, engine: str = "local", jobs: int = 2,
                  address: str | None = None, json_path=None, plan: dict | None = None,
-                 quiet: bool = False) -> tuple[dict, str]:  # fmt: skip
-    """Runs every trial of ``specs`` that ``out_dir`` does not hold finished; returns (payload, text)."""
+                 prepared: dict | None = None, quiet: bool = False) -> tuple[dict, str]:  # fmt: skip
+    """Runs every trial of ``specs`` that ``out_dir`` does not hold finished, each handed ``prepared`` (what
+    the driver solved for the workers: the plug's starts); returns (payload, text)."""
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     experiment = specs[0].experiment
@@ -64,7 +65,7 @@ def run_campaign(specs: list[TrialSpec], out_dir: str | Path, *, engine: str = "
     progress = CampaignProgress(len(specs), len(finished), quiet)
     status = "failed"
     start = time.monotonic()
-    items = [(s, str(out)) for s in todo]
+    items = [(s, str(out), prepared or {}) for s in todo]
     try:
         if not todo:
             results = []  # nothing to run: no engine started

@@ -146,10 +146,8 @@ def plot(path: Path, experiment: str, groups: list[dict], sweep_fields: list[str
                     m = g["metrics"][name]
                     if not m["n"]:
                         continue
-                    y = m["mean"]
-                    a = b = y if m["t_half_width"] is None else None
-                    if a is None:
-                        a, b = y - m["t_half_width"], y + m["t_half_width"]
+                    y, half = m["mean"], m["t_half_width"] or 0.0  # one trial: no interval
+                    a, b = y - half, y + half
                 xs.append(x if numeric else str(x))
                 ys.append(y)
                 lo.append(y - a)

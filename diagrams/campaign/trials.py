@@ -33,7 +33,7 @@ def _flat(metrics: dict, prefix: str = "") -> dict:
     return out
 
 
-def _heart(spec: TrialSpec, out_dir: Path) -> tuple[bool, str, dict]:
+def _heart(spec: TrialSpec, out_dir: Path, prepared: dict) -> tuple[bool, str, dict]:
     from pydrake.common.yaml import yaml_dump_typed
 
     from ckm_drake.heart import PAPER_TABLE4
@@ -48,10 +48,11 @@ def _heart(spec: TrialSpec, out_dir: Path) -> tuple[bool, str, dict]:
     return success, "" if success else "RMSE at or above the paper's", metrics
 
 
-def _plug(spec: TrialSpec, out_dir: Path) -> tuple[bool, str, dict]:
+def _plug(spec: TrialSpec, out_dir: Path, prepared: dict) -> tuple[bool, str, dict]:
     from diagrams.cli import DEFAULT_MODEL
-    from diagrams.experiments.plug.experiment import load_model, run_trial
+    from diagrams.experiments.plug.experiment import adopt_starts, load_model, run_trial
 
+    adopt_starts(prepared)  # the starts the driver solved when it checked the plan
     threshold = spec.scenario.detector_threshold
     if threshold not in _models:
         _models[threshold] = load_model(DEFAULT_MODEL, spec.scenario)
@@ -74,14 +75,13 @@ def base_record(spec: TrialSpec) -> dict:
     }
 
 
-def error_record(spec: TrialSpec, error: str, wall: float = 0.0) -> dict:
-    """A trial that ended in an error (in the trial, or its worker lost)."""
+def _record(spec: TrialSpec, wall: float, *, status: str, success, reason: str, error: str, metrics: dict):
     return base_record(spec) | {
-        "status": "error",
-        "success": None,
-        "reason": "error",
+        "status": status,
+        "success": success,
+        "reason": reason,
         "error": error,
-        "metrics": {},
+        "metrics": metrics,
         "wall_s": wall,
         "host": socket.gethostname(),
         "pid": os.getpid(),
@@ -89,15 +89,20 @@ def error_record(spec: TrialSpec, error: str, wall: float = 0.0) -> dict:
     }
 
 
-def run_spec(args: tuple[TrialSpec, str]) -> dict:
-    """Runs the trial ``spec`` with its files in the folder ``out`` (on the machine that runs it); returns
-    its record."""
-    spec, out = args
+def error_record(spec: TrialSpec, error: str, wall: float = 0.0) -> dict:
+    """A trial that ended in an error (in the trial, or its worker lost)."""
+    return _record(spec, wall, status="error", success=None, reason="error", error=error, metrics={})
+
+
+def run_spec(args: tuple[TrialSpec, str, dict]) -> dict:
+    """Runs the trial ``spec`` with its files in the folder ``out`` (on the machine that runs it) and what
+    the driver ``prepared`` for it (the plug's solved starts); returns its record."""
+    spec, out, prepared = args
     out_dir = Path(out) / "trials"
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     try:
-        success, reason, metrics = RUNNERS[spec.experiment](spec, out_dir)
+        success, reason, metrics = RUNNERS[spec.experiment](spec, out_dir, prepared)
     except Exception as e:  # noqa: BLE001 - any error is this trial's result, with where it came from
         if (stopped := stop_in(e)) is not None:  # a signal that landed inside a C extension: a stop
             raise stopped from None
@@ -107,14 +112,5 @@ def run_spec(args: tuple[TrialSpec, str]) -> dict:
             f"{type(e).__name__}: {one_line(e)} ({Path(where.filename).name}:{where.lineno})",
             time.perf_counter() - start,
         )
-    return base_record(spec) | {
-        "status": "done",
-        "success": bool(success),
-        "reason": reason,
-        "error": "",
-        "metrics": _flat(metrics),
-        "wall_s": time.perf_counter() - start,
-        "host": socket.gethostname(),
-        "pid": os.getpid(),
-        "finished_at": time.time(),
-    }
+    return _record(spec, time.perf_counter() - start, status="done", success=bool(success), reason=reason,
+                   error="", metrics=_flat(metrics))  # fmt: skip

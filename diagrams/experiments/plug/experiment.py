@@ -98,6 +98,16 @@ def nominal_start(scenario: PlugScenario) -> tuple[np.ndarray, float]:
     return _STARTS[key]
 
 
+def solved_starts() -> dict:
+    """The starts :func:`nominal_start` solved in this process, for a worker's :func:`adopt_starts`: the
+    search takes seconds, in every worker again."""
+    return dict(_STARTS)
+
+
+def adopt_starts(starts: dict) -> None:
+    _STARTS.update(starts)
+
+
 def jittered_start(scenario: PlugScenario, jitter) -> np.ndarray:
     """The nominal start moved by ``jitter``, shortened (halved, up to four times) until it is inside the
     robot's limits: the nominal start leans on some of them."""
@@ -409,7 +419,7 @@ def load_model(path: Path, scenario: PlugScenario) -> YoloModel:
 
 def _run_job(args) -> tuple[str, dict]:
     scenario, task, seed, model_path, out, tag, record, starts = args
-    _STARTS.update(starts)  # solved once in the parent: the search takes seconds, in every worker again
+    adopt_starts(starts)  # solved once in the parent
     result, data = run_trial(scenario, task, seed, load_model(model_path, scenario), out_dir=out, tag=tag,
                              record=record)  # fmt: skip
     if record:
@@ -436,8 +446,9 @@ def run_plug(scenario: PlugScenario, tasks, trials: int, seed: int, out_dir, mod
     total = len(tasks) * trials
     status = "failed"
     nominal_start(scenario)
+    starts = solved_starts()
     work = [
-        (scenario, task, seed + k, model_path, out, f"{task}_trial{k + 1}", record and k == 0, dict(_STARTS))
+        (scenario, task, seed + k, model_path, out, f"{task}_trial{k + 1}", record and k == 0, starts)
         for task in tasks
         for k in range(trials)
     ]
