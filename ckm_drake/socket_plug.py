@@ -50,6 +50,9 @@ class SocketParams:
     blade_corner: float = 1.5e-3
     """... and their corners (across the width) by this much [m] (assumed: a real blade's tip is rounded;
     0 and 0 give square tips, which meet the face flat)."""
+    contact_depth: float = 4e-3
+    """The receptacle's contacts start this far behind its face [m] (the face's thickness, assumed): the
+    blades go in this far unheld, then the retention grips them."""
 
     def slot_size(self, neutral: bool) -> tuple[float, float]:
         """Slot width (x) and height (y) [m]: the blade plus the clearance on each side."""

@@ -9,8 +9,9 @@ from pydrake.systems.framework import LeafSystem
 
 class PlugRetention(LeafSystem):
     """The damping c [N s/m] that makes the axial force c * v equal the receptacle's hold F_ret at the
-    plug's axial speed v (regularised below ``v_smooth``), scaled up over the first ``ramp`` of engagement,
-    zero when the blades are out.
+    plug's axial speed v (regularised below ``v_smooth``): zero until the blade tips reach the contacts,
+    ``contact_depth`` behind the face (the face's own thickness: a blade on the face or in its opening is
+    not held), then scaled up over the next ``ramp``.
 
     .. pydrake_system::
 
@@ -31,10 +32,13 @@ class PlugRetention(LeafSystem):
     """
 
     def __init__(self, plug_body_index, X_WR: RigidTransform, blade_length: float, force: float,
-                 ramp: float = 2e-3, v_smooth: float = 2e-4):  # fmt: skip
+                 contact_depth: float = 0.0, ramp: float = 2e-3, v_smooth: float = 2e-4):  # fmt: skip
         super().__init__()
         if not (np.isfinite(force) and force >= 0):
             raise ValueError(f"retention force = {force}; allowed: >= 0 N")
+        if not 0 <= contact_depth < blade_length:
+            raise ValueError(f"contact depth = {contact_depth}; allowed: 0 to {blade_length} m (the blade)")
+        self._contact = contact_depth
         self._plug, self._X_RW, self._axis_W = plug_body_index, X_WR.inverse(), X_WR.rotation().col(2)
         self._length, self._force, self._ramp, self._v = blade_length, force, ramp, v_smooth
         self._reach = 5e-3  # the blades are in their slots only this near the socket's axis [m]
@@ -54,7 +58,8 @@ class PlugRetention(LeafSystem):
 
     def hold(self, depth: float) -> float:
         """The axial friction force at this engagement [N]."""
-        return self._force * min(1.0, depth / self._ramp) if depth > 0 else 0.0
+        engaged = depth - self._contact
+        return self._force * min(1.0, engaged / self._ramp) if depth > 0 and engaged > 0 else 0.0
 
     def _calc_depth(self, context, output) -> None:
         output.SetFromVector([self.depth(context)])

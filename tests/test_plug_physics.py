@@ -87,6 +87,20 @@ def test_the_retention_force_resists_insertion_the_same_way():
     assert depth_after(-4.0, 0.008) > BLADE_LENGTH - 0.5e-3  # 4 N: seated
 
 
+def test_the_blades_go_through_the_face_unheld_and_the_contacts_behind_it_grip_them():
+    """The hold is zero while the blade tips are in the face (``contact_depth``), then ramps to the full
+    force over 2 mm; a plug only in the face comes out under 0.5 N, one at the contacts does not."""
+    from pydrake.multibody.tree import BodyIndex
+
+    from systems.plug_retention import PlugRetention
+
+    retention = PlugRetention(BodyIndex(1), RigidTransform(), BLADE_LENGTH, 3.0, contact_depth=4e-3)
+    for depth, hold in ((0.0, 0.0), (1e-3, 0.0), (3.9e-3, 0.0), (4.5e-3, 0.75), (5e-3, 1.5), (9e-3, 3.0)):
+        assert retention.hold(depth) == pytest.approx(hold), depth
+    assert depth_after(0.5, 0.002) == 0.0
+    assert depth_after(0.5, 0.008) == pytest.approx(0.008, abs=0.3e-3)
+
+
 def test_the_gripper_grasps_only_inside_its_capture_and_after_its_delay():
     X_WG = RigidTransform([0.2, 0.0, 0.5])
     for offset, expected in (([0.002, 0.0, 0.0], 1.0), ([0.0, 0.0, 0.005], 1.0), ([0.006, 0.0, 0.0], 0.0)):

@@ -137,6 +137,7 @@ def validate_scenario(s: PlugScenario) -> None:
             "friction": (0.0, 2.0, ""),
             "blade_chamfer": (0.0, 0.7e-3, "m"),
             "blade_corner": (0.0, 3e-3, "m"),
+            "contact_depth": (0.0, 0.012, "m"),
         },
         positive=["receptacle_width", "receptacle_height", "cable_radius", "cable_length"],
     )
@@ -167,7 +168,7 @@ def validate_scenario(s: PlugScenario) -> None:
             "angular_gain": (0.0, 10.0, "1/s"),
             "max_speed": (1e-3, 0.2, "m/s"),
             "stroke_speed": (1e-3, 0.1, "m/s"),
-            "press": (0.0, 0.02, "m"),
+            "press": (0.0, 0.2, "m"),
             "retreat": (0.01, 0.2, "m"),
             "settle": (0.0, 30.0, "s"),
             "phase_timeout": (0.5, 600.0, "s"),

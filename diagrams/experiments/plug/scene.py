@@ -106,7 +106,9 @@ class PlugScene:
         plant = ckm.plant
         self.retention = retention = builder.AddNamedSystem(
             "socket.retention",
-            PlugRetention(self.plug.index(), self.X_WR, BLADE_LENGTH, self.retention_force),
+            PlugRetention(
+                self.plug.index(), self.X_WR, BLADE_LENGTH, self.retention_force, self.params.contact_depth
+            ),
         )
         builder.Connect(plant.get_body_poses_output_port(), retention.GetInputPort("body_poses"))
         builder.Connect(
