@@ -21,6 +21,11 @@ class GripperParams:
     """Largest offset along the approach axis (the jaws' depth) [m]."""
     capture_angle_deg: float = 8.0
     """Largest angle between the plug's grasp frame and the jaws' that a closing still squares [deg]."""
+    pad_stiffness: float = 1.0
+    """The rubber pads' stiffness against the held plug turning about its grasp point [N m/rad] (assumed:
+    about 1.7 degrees under the 0.03 N m that binds a blade in its slot)..."""
+    pad_damping: float = 2e-3
+    """... and their damping [N m s/rad] (near critical for the plug's inertia)."""
 
 
 class PneumaticGripper(LeafSystem):

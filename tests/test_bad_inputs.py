@@ -56,6 +56,14 @@ BAD = [
         "retention_force = -1.0",
     ),
     (
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{gripper: {pad_stiffness: -1}}"],
+        "gripper.pad_stiffness = -1.0",
+    ),
+    (
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {contact_depth: 0.02}}"],
+        "socket.contact_depth = 0.02",
+    ),
+    (
         ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket_xyz: [5, 0, 0.5]}"],
         "socket_xyz x = 5.0",
     ),

@@ -80,3 +80,24 @@ def test_the_extended_gripper_rig_shortens_the_blind_end_of_the_unplug_stroke():
     blind = rig.camera.depth_min_range - face_z_at_grasp(rig)
     default_blind = load_scenario().camera.depth_min_range - face_z_at_grasp(load_scenario())
     assert blind == pytest.approx(0.023, abs=1e-3) and default_blind == pytest.approx(0.082, abs=1e-3)
+
+
+def test_a_held_plug_is_off_only_where_parallel_jaws_let_it_be():
+    """Plug-in's grasp offset: the jaws close along their y, so they centre the plug along y and square it
+    about x and z; it sits off along x and z (within grasp_jitter) and pivots about y (grasp_jitter_deg)."""
+    from pydrake.math import RollPitchYaw
+
+    from diagrams.experiments.plug.experiment import draw_trial
+    from diagrams.experiments.plug.scenario import load_scenario
+
+    s = load_scenario()
+    offsets, turns = [], []
+    for seed in range(12):
+        X_GH = draw_trial(s, "plugin", seed).X_GH_held
+        offsets.append(X_GH.translation())
+        turns.append(np.degrees(RollPitchYaw(X_GH.rotation()).vector()))
+    offsets, turns = np.array(offsets), np.array(turns)
+    assert np.all(offsets[:, 1] == 0.0) and np.all(turns[:, [0, 2]] == 0.0)
+    assert np.all(np.abs(offsets[:, [0, 2]]) <= s.grasp_jitter) and np.all(np.abs(turns[:, 1]) <= 2.0)
+    assert np.ptp(offsets[:, 0]) > s.grasp_jitter and np.ptp(turns[:, 1]) > 2.0  # and they do vary
+    assert draw_trial(s, "unplug", 0).X_GH_held.IsExactlyIdentity()

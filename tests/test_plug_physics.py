@@ -10,7 +10,6 @@ from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialF
 from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource
 
 from ckm_drake.plant import CkmPlant
 from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, SocketParams
@@ -23,9 +22,10 @@ PARAMS = SocketParams()
 
 class Rig:
     """The scene on its own: the wall socket, the plug, and a fixed 'hand' carrying the gripper frame at
-    ``X_WG``; ``push`` [N] along the socket's axis on the plug (positive: out of the socket)."""
+    ``X_WG``; ``push`` [N] along the socket's axis on the plug (positive: out of the socket) and ``torque``
+    [N m, in W] on it."""
 
-    def __init__(self, push=0.0, retention=3.0, X_WG=None, gravity=True):
+    def __init__(self, push=0.0, retention=3.0, X_WG=None, gravity=True, torque=(0.0, 0.0, 0.0)):
         X_WG = X_WG or RigidTransform([0.2, 0.0, 0.5])
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(
@@ -39,19 +39,18 @@ class Rig:
         self.scene = PlugScene(PARAMS, GripperParams(), X_WR, SocketLook(), retention_force=retention)
         self.scene.add_bodies(plant)
         plant.Finalize()
-        self.scene(builder, CkmPlant(plant, scene_graph, None, None, [], [], [], 0.0))
         force = ExternallyAppliedSpatialForce()
         force.body_index = self.scene.plug.index()
-        force.F_Bq_W = SpatialForce(np.zeros(3), push * X_WR.rotation().col(2))
-        source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
-        builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+        force.F_Bq_W = SpatialForce(np.asarray(torque, float), push * X_WR.rotation().col(2))
+        self.scene.applied_forces = [force]
+        self.scene(builder, CkmPlant(plant, scene_graph, None, None, [], [], [], 0.0))
         self.diagram = builder.Build()
         self.plant = plant
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
         self.diagram.GetInputPort("gripper.valve").FixValue(self.context, [0.0])
-        plant.SetConstraintActiveStatus(self.plant_context, self.scene.weld, False)
+        self.scene.set_grasp(self.plant_context, False)
 
     def place_plug(self, X_WP: RigidTransform) -> None:
         self.plant.SetFreeBodyPose(self.plant_context, self.scene.plug, X_WP)
@@ -125,7 +124,7 @@ def test_a_grasped_plug_rides_with_the_jaws_and_drops_when_they_open():
     X_WG = RigidTransform([0.2, 0.0, 0.5])
     rig = Rig(X_WG=X_WG)
     rig.scene.gripper.start_closed(rig.scene.gripper.GetMyMutableContextFromRoot(rig.context))
-    rig.place_plug(X_WG @ RigidTransform([0.002, 0.0, 0.0]) @ X_PH(PARAMS).inverse())  # the weld goes on
+    rig.place_plug(X_WG @ RigidTransform([0.002, 0.0, 0.0]) @ X_PH(PARAMS).inverse())  # the grip goes on
     rig.diagram.GetInputPort("gripper.valve").FixValue(rig.context, [1.0])
     rig.advance(1.0)
     X_WP = rig.plant.EvalBodyPoseInWorld(rig.plant_context, rig.scene.plug)
@@ -134,6 +133,24 @@ def test_a_grasped_plug_rides_with_the_jaws_and_drops_when_they_open():
     rig.advance(0.5)
     X_WP = rig.plant.EvalBodyPoseInWorld(rig.plant_context, rig.scene.plug)
     assert X_WP.translation()[2] < 0.5 - 0.3  # fell: g t^2 / 2 = 0.6 m in 0.35 s... at least 0.3 m
+
+
+def test_the_pads_give_to_a_moment_as_a_torsional_spring_and_hold_the_grasp_point():
+    """A held plug under a steady moment tau turns by tau / k about its grasp point (the pads' stiffness
+    k), and back when the moment goes; the grasp point stays between the jaws."""
+    X_WG = RigidTransform([0.2, 0.0, 0.5])
+    k = GripperParams().pad_stiffness
+    for tau in (np.array([0.02, 0.0, 0.0]), np.array([0.0, 0.0, -0.01])):
+        rig = Rig(X_WG=X_WG, gravity=False, torque=tau)
+        rig.scene.gripper.start_closed(rig.scene.gripper.GetMyMutableContextFromRoot(rig.context))
+        rig.place_plug(X_WG @ X_PH(PARAMS).inverse())
+        rig.diagram.GetInputPort("gripper.valve").FixValue(rig.context, [1.0])
+        rig.advance(0.5)
+        X_WH = rig.plant.EvalBodyPoseInWorld(rig.plant_context, rig.scene.plug) @ X_PH(PARAMS)
+        turn = (X_WH.rotation() @ X_WG.rotation().inverse()).ToAngleAxis()
+        assert turn.angle() == pytest.approx(np.linalg.norm(tau) / k, rel=0.03)
+        assert turn.axis() == pytest.approx(tau / np.linalg.norm(tau), abs=0.01)
+        assert X_WH.translation() == pytest.approx(X_WG.translation(), abs=1e-4)
 
 
 def test_insertion_depth_counts_only_blades_in_their_slots():

@@ -127,8 +127,11 @@ def draw_trial(scenario: PlugScenario, task: str, seed: int) -> Trial:
     rng = np.random.default_rng([seed, 0 if task == "unplug" else 1])
     X_WR = scenario.X_WR(rng)
     look = dataclasses.replace(draw_look(rng, "test"), layout="single")  # looks the detector never saw
-    offset = rng.uniform(-1, 1, 3) * scenario.grasp_jitter
-    turn = np.radians(rng.uniform(-1, 1, 3) * scenario.grasp_jitter_deg)
+    # Parallel jaws close along the grip frame's y: they centre the plug along it and square its flat sides
+    # to their pads (no turn about x or z); it can sit off along x and z, and pivot about y between the pads.
+    free = np.array([1.0, 0.0, 1.0])
+    offset = rng.uniform(-1, 1, 3) * scenario.grasp_jitter * free
+    turn = np.radians(rng.uniform(-1, 1, 3) * scenario.grasp_jitter_deg) * (1.0 - free)
     held = RigidTransform(RollPitchYaw(turn), offset) if task == "plugin" else RigidTransform()
     q = jittered_start(scenario, rng.uniform(-1, 1, 6) * scenario.start_jitter)
     return Trial(task, seed, X_WR, look, held, q)
@@ -289,18 +292,19 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
 
 
 def _initial_plug_pose(diagram, context, scene: PlugScene, trial: Trial) -> None:
-    """Unplug: the plug fully in its receptacle, the weld off. Plug-in: in the jaws, the weld on."""
+    """Unplug: the plug fully in its receptacle, the grip off. Plug-in: in the jaws, the grip on."""
     plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
     if trial.task == "unplug":
         X_WP = trial.X_WR @ RigidTransform([0.0, 0.0, 1e-4])
-        plant.SetConstraintActiveStatus(plant_context, scene.weld, False)
+        scene.set_grasp(plant_context, False)
     else:
         X_WG = plant.CalcRelativeTransform(
             plant_context, plant.world_frame(), plant.GetFrameByName("gripper")
         )
         X_WP = X_WG @ trial.X_GH_held @ X_PH(scene.params).inverse()
         scene.gripper.start_closed(scene.gripper.GetMyMutableContextFromRoot(context))
+        scene.set_grasp(plant_context, True)
     plant.SetFreeBodyPose(plant_context, scene.plug, X_WP)
 
 

@@ -69,7 +69,9 @@ class PlugScenario:
     """Per trial, each bending coordinate of the start moves within +/- this from the pose that looks
     straight at the nominal socket [1/m] (0.3/m turns a module by about 3 degrees)."""
     grasp_jitter: float = 1e-3
-    """Plug-in: the plug sits in the jaws off by up to this [m] (and grasp_jitter_deg)."""
+    """Plug-in: the plug sits in the jaws off by up to this [m] along the pads (x) and the approach (z), and
+    pivoted about the jaws' closing axis (y) by up to ``grasp_jitter_deg``: parallel jaws centre it along y
+    and square its sides about x and z."""
     grasp_jitter_deg: float = 2.0
     retention_force: float = 3.0
     """The receptacle's hold on the blades, against withdrawal and insertion [N] (UL 498: 13-67 N new)."""
@@ -87,13 +89,15 @@ class PlugScenario:
     """Speed limit of the camera in the servo phases [m/s]."""
     stroke_speed: float = 0.01
     """Speed of the final stroke along the socket's axis [m/s]."""
-    press: float = 0.006
-    """Plug-in: the stroke goes this far past full insertion, against the cables' compliance [m]."""
+    press: float = 0.12
+    """Plug-in: the stroke's command goes this far past full insertion [m]: the soft robot's tip lags its
+    command by about this much to push the few newtons the receptacle's contacts take (measured: 9.4 cm
+    for about 6.6 N along the socket's axis; the unplug retreat needs as much to pull)."""
     retreat: float = 0.06
     """Distance backed off along the axis after the grip or release [m]."""
     settle: float = 3.0
     """Time for the robot to reach its start pose before the task's clock starts [s]."""
-    phase_timeout: float = 20.0
+    phase_timeout: float = 30.0
     """Longest time in any one phase [s]."""
     lost_timeout: float = 1.0
     """A detection missing this long ends the trial [s] (shorter gaps: the robot holds still)."""
@@ -149,6 +153,8 @@ def validate_scenario(s: PlugScenario) -> None:
             "capture_lateral": (0.0, 0.02, "m"),
             "capture_axial": (0.0, 0.03, "m"),
             "capture_angle_deg": (0.0, 45.0, "deg"),
+            "pad_stiffness": (0.0, 10.0, "N m/rad"),
+            "pad_damping": (0.0, 0.01, "N m s/rad"),
         },
     )
     check_fields(

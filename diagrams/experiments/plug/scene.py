@@ -4,20 +4,25 @@ jaws), the gripper's jaws on the tip, and the physics between them.
 - The plug is a free body; its blades and the receptacle's slots collide (``ckm_drake.socket_plug``), and
   ``PlugRetention`` gives the receptacle's axial hold on the blades, applied as the damping of a distance
   constraint along the socket's axis (implicit in SAP, so it does not chatter).
-- The grasp is a weld constraint between the tip and the plug, switched on and off by the runner from the
-  ``PneumaticGripper``'s ``grasp`` output (only SAP honours a constraint's active status). A weld, not finger
-  bodies with contact: the jaws' contact would need sub-millimetre geometry stepped at well under the
-  plant's 2 ms; what a closing can grasp is decided by the gripper's capture region instead, and inside it
-  the jaws centre the plug as real parallel jaws do (the weld pulls it to the jaws' pose, through the
-  socket's contacts when the plug is still in it).
+- The grasp is a ball constraint between the tip and the plug at the grasp point, with the pads' rubber as
+  a torsional bushing about it, both switched on and off by the runner from the ``PneumaticGripper``'s
+  ``grasp`` output (only SAP honours a constraint's active status). Not finger bodies with contact: the
+  jaws' contact would need sub-millimetre geometry stepped at well under the plant's 2 ms; what a closing
+  can grasp is decided by the gripper's capture region instead, and inside it the jaws centre the plug as
+  real parallel jaws do (the ball pulls it to the jaws' grasp point, the pads turn it square, through the
+  socket's contacts when the plug is still in it). Not a weld: a rigid grip on a plug whose blades are in
+  their slots turns every twist of the soft robot into a moment that binds the blades (probed: 3-4 N of
+  friction against the push); padded jaws give.
 """
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import DistanceConstraintParams
+from pydrake.multibody.plant import DistanceConstraintParams, ExternallyAppliedSpatialForceMultiplexer
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
 
 from ckm_drake.plant import CkmPlant
 from ckm_drake.socket_plug import (
@@ -28,6 +33,7 @@ from ckm_drake.socket_plug import (
     plug_parts,
     register_parts,
 )
+from systems.grip_pads import GripPads
 from systems.plug_retention import PlugRetention
 from systems.pneumatic_gripper import GripperParams, PneumaticGripper
 
@@ -55,7 +61,10 @@ class PlugScene:
         self.params, self.gripper_params, self.X_WR, self.look = params, gripper, X_WR, look
         self.retention_force = retention_force
         self.X_GH_held = X_GH_held or RigidTransform()
-        self.plug = self.weld = self.tip = self.gripper = None
+        self.applied_forces = []
+        """Forces on the plant's bodies besides the pads' (ExternallyAppliedSpatialForce: a test's push), set
+        before the scene is added to the diagram."""
+        self.plug = self.grip = self.pads = self.tip = self.gripper = self.plant = None
 
     def add_bodies(self, plant) -> None:
         params, look = self.params, self.look
@@ -85,7 +94,11 @@ class PlugScene:
         gripper_frame = plant.GetFrameByName("gripper")
         self.tip = gripper_frame.body()
         self.X_BG = gripper_frame.GetFixedPoseInBodyFrame()
-        self.weld = plant.AddWeldConstraint(self.tip, self.X_BG @ self.X_GH_held, self.plug, X_PH(params))
+        X_BH = self.X_BG @ self.X_GH_held
+        self.grip = plant.AddBallConstraint(
+            self.tip, X_BH.translation(), self.plug, X_PH(params).translation()
+        )
+        self.X_BJ = X_BH  # the pads' frame J on the tip: where they hold the plug's grasp frame
         # The receptacle's hold: a distance constraint from far behind the wall on the socket's axis to the
         # plug's frame, with no stiffness to speak of; its damping is set every control period.
         self.anchor_I = (X_WI.inverse() @ self.X_WR).multiply(np.array([0.0, 0.0, -ANCHOR]))
@@ -127,7 +140,31 @@ class PlugScene:
         builder.ExportOutput(retention.GetOutputPort("insertion_depth"), "truth.insertion_depth")
         builder.ExportOutput(plant.get_body_poses_output_port(), "truth.body_poses")
         builder.ExportOutput(retention.GetOutputPort("damping"), "truth.retention_damping")
+        pads = builder.AddNamedSystem(
+            "gripper.pads",
+            GripPads(self.tip.index(), self.X_BJ, self.plug.index(), X_PH(self.params),
+                     self.gripper_params.pad_stiffness, self.gripper_params.pad_damping),
+        )  # fmt: skip
+        builder.Connect(self.gripper.GetOutputPort("grasp"), pads.GetInputPort("grasp"))
+        builder.Connect(plant.get_body_poses_output_port(), pads.GetInputPort("body_poses"))
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(), pads.GetInputPort("body_spatial_velocities")
+        )
+        forces = pads.GetOutputPort("spatial_forces")
+        if self.applied_forces:
+            mux = builder.AddNamedSystem("scene.applied_forces", ExternallyAppliedSpatialForceMultiplexer(2))
+            others = builder.AddNamedSystem(
+                "scene.other_forces", ConstantValueSource(AbstractValue.Make(list(self.applied_forces)))
+            )
+            builder.Connect(forces, mux.get_input_port(0))
+            builder.Connect(others.get_output_port(), mux.get_input_port(1))
+            forces = mux.get_output_port()
+        builder.Connect(forces, plant.get_applied_spatial_force_input_port())
         self.plant = plant
+
+    def set_grasp(self, plant_context, on: bool) -> None:
+        """The ball at the grasp point on or off (the pads follow the gripper's ``grasp`` by themselves)."""
+        self.plant.SetConstraintActiveStatus(plant_context, self.grip, on)
 
     def update(self, context) -> None:
         """Between two control periods: the weld on while the jaws hold the plug, and the receptacle's hold
@@ -138,8 +175,8 @@ class PlugScene:
         grasp = bool(
             self.gripper.GetOutputPort("grasp").Eval(self.gripper.GetMyContextFromRoot(context))[0] > 0.5
         )
-        if grasp != plant.GetConstraintActiveStatus(plant_context, self.weld):
-            plant.SetConstraintActiveStatus(plant_context, self.weld, grasp)
+        if grasp != plant.GetConstraintActiveStatus(plant_context, self.grip):
+            self.set_grasp(plant_context, grasp)
         retention_context = self.retention.GetMyContextFromRoot(context)
         damping = self.retention.GetOutputPort("damping").Eval(retention_context)[0]
         X_WP = plant.EvalBodyPoseInWorld(plant_context, self.plug)
