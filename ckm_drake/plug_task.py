@@ -105,6 +105,13 @@ class TaskState:
     """... and when [s]."""
     stroke_twist: tuple = ()
     """The stroke's servo twist (camera frame), averaged over about ``blind_frames`` frames."""
+    stroke_start: tuple = ()
+    """(Z, the estimate's camera position along the axis) at the stroke's first measured frame, ..."""
+    approach_ratio: float = 1.0
+    """... and from them the camera's true approach (its Z's fall) over the estimate's, once the estimate
+    has moved 5 mm: the blind part of the stroke moves the estimate at ``stroke_speed`` over this, so that
+    the jaws end where the plan says (probed: the estimate's Jacobian along the axis is off by about 20 %,
+    and 9 cm of blind stroke overshot the grasp by 8 mm)."""
 
 
 def initial_state(config: PlugTaskConfig) -> TaskState:
@@ -222,18 +229,26 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
         standoff = config.standoff - config.stroke_speed * elapsed
         if standoff <= config.standoff - config.stroke:
             return go(Phase.GRIP, valve=1.0 - state.valve), still
-        if fresh and standoff > config.blind_standoff:  # still seen: servo onto the axis as it closes in
+        if fresh and m.found and standoff > config.blind_standoff:  # its features seen: servo on them
             twist, e = align_twist(config, m, R_WC, -axis_W, standoff, config.stroke_speed)
             mean = twist
             if state.stroke_twist:
                 mean = np.array(state.stroke_twist) + (twist - state.stroke_twist) / config.blind_frames
+            along = float(X_WC[:3, 3] @ axis_W)
+            start, ratio = state.stroke_start or (m.depth, along), state.approach_ratio
+            moved = along - start[1]
+            if np.isfinite(m.depth) and moved > 5e-3:
+                ratio = float(np.clip((start[0] - m.depth) / config.X_CG[2, 2] / moved, 0.5, 2.0))
             state = dataclasses.replace(
-                state, X_WC0=tuple(X_WC.ravel()), line_since=t, error=tuple(e), stroke_twist=tuple(mean)
-            )
+                state, X_WC0=tuple(X_WC.ravel()), line_since=t, error=tuple(e), stroke_twist=tuple(mean),
+                stroke_start=start, approach_ratio=ratio,
+            )  # fmt: skip
             return state, twist
         v_W = axis_W * config.stroke_speed
-        if state.stroke_twist:  # blind after a servoed part: on as the camera last had to go
+        if state.stroke_twist:  # blind after a servoed part: on as the camera last had to go, ...
             v_W = np.asarray(state.X_WC0, float).reshape(4, 4)[:3, :3] @ np.array(state.stroke_twist)[:3]
+            if standoff > 0:  # ... the approach at the speed that is the plan's in truth
+                v_W = v_W + (config.stroke_speed / state.approach_ratio - v_W @ axis_W) * axis_W
         return state, line_twist(config, state, X_WC, v_W, t - state.line_since)
     if state.phase is Phase.GRIP:
         if elapsed < config.grip_wait:

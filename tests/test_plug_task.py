@@ -91,20 +91,26 @@ def test_the_align_servo_brings_the_jaws_onto_the_socket_axis(task):
         assert abs(errors[4]) < 1e-3  # the slots' line where the blades want it
 
 
-def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None, drift=(0.0, 0.0, 0.0)):
+def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None, drift=(0.0, 0.0, 0.0), alter=None,
+               scale: float = 1.0):  # fmt: skip
     """Steps the task at 30 Hz, the camera moved by the commanded twist (``seen(t)``: whether the target is
     detected; ``kick``: (time [s], shift [m]): the camera shoved sideways then, as a drift of the robot
     would; ``drift`` [m/s, W]: the real camera moves this much faster than the estimate the task is given
     says, as a robot whose Jacobian is off does); returns the phases visited with their start times, the
-    final state and the jaws' position in the receptacle's frame when the grip began."""
+    final state and the jaws' position in the receptacle's frame when the grip began. ``alter(state, m)``:
+    the measurement the task gets instead of the perfect one; ``scale``: the real camera moves this many
+    times as far as the estimate says (a Jacobian off by a factor)."""
     X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
     X_WC = RigidTransform()  # the estimate
     X_CG = RigidTransform(c.X_CG)
     state, visited, p_RG = initial_state(c), [], None
     for k in range(int(seconds * 30)):
         t = k / 30
-        X_real = RigidTransform(np.asarray(drift) * t) @ X_WC
+        X_real = RigidTransform(np.asarray(drift) * t) @ RigidTransform(
+            X_WC.rotation(), scale * X_WC.translation()
+        )
         m = measure(X_real, X_WR, t) if seen(t) else TargetMeasurement(time=t)
+        m = alter(state, m) if alter is not None else m
         state, V = step(c, state, t, m, X_WC.GetAsMatrix4())
         if not visited or visited[-1][0] is not state.phase:
             visited.append((state.phase, t))
@@ -114,6 +120,25 @@ def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None, drift=
             X_WC = RigidTransform(kick[1]) @ X_WC
         X_WC = twist_exp(X_WC, V, 1 / 30)
     return visited, state, p_RG
+
+
+def test_the_stroke_does_not_follow_a_box_without_the_targets_features():
+    """Unplug: below the depth's range the plug's face is not found and the tracker falls back on the YOLO
+    box (probed: 55-140 px off its face close up); servoing on it pulled the jaws 16 mm off the axis. A
+    measurement without the target's features (``found`` false) sends the stroke on blind."""
+    import dataclasses
+
+    c = config("unplug", stroke=0.07)
+
+    def box_only_in_the_stroke(state, m):
+        if state.phase is not Phase.STROKE or not m.valid:
+            return m
+        return dataclasses.replace(m, pixel=m.pixel + [60.0, -40.0], roll=np.nan, depth_source="wall")
+
+    assert not dataclasses.replace(measure(RigidTransform(), RigidTransform([0, 0, 0.3]), 0.0),
+                                   roll=np.nan, depth_source="wall").found  # fmt: skip
+    _, state, p_RG = run_phases(c, lambda t: True, alter=box_only_in_the_stroke)
+    assert state.phase is Phase.DONE and np.hypot(*p_RG[:2]) < 1e-3
 
 
 def test_the_phases_run_in_order_and_the_stroke_ends_on_the_axis():
@@ -286,3 +311,24 @@ def test_detect_turns_left_to_find_a_target_hidden_at_the_image_s_left():
     state, t = run(lambda m: False)
     assert state.phase is Phase.FAILED and state.reason == "lost detection"
     assert t == pytest.approx(c.settle + c.search_angle / c.search_rate + c.lost_timeout, abs=2 / 30)
+
+
+@pytest.mark.parametrize("scale", [0.85, 1.0, 1.2])
+def test_a_blind_stroke_ends_at_the_grasp_however_far_off_the_estimate_is_along_the_axis(scale):
+    """Unplug's camera loses the plug's face 0.8 s into its stroke (below the depth's range) and goes on
+    blind. The real camera moves ``scale`` times as far as the estimate says; the task measures that ratio
+    from the face's Z while it sees it, and the blind part ends with the jaws at the grasp point (the
+    target ``target_offset`` ahead) within 1 mm. Going on at the servo's averaged speed instead overshot by
+    6-9 mm here (its first second still catches up with the moving goal) and by 8 mm in a trial."""
+    from ckm_drake.target_measurement import TargetMeasurement
+
+    c = config("unplug", stroke=0.07)
+
+    def blind_late(state, m):
+        if state.phase is Phase.STROKE and m.time - state.since > 0.8:
+            return TargetMeasurement(time=m.time)
+        return m
+
+    _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
+    assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.02)
+    assert p_RG[2] == pytest.approx(c.target_offset, abs=1e-3) and np.hypot(*p_RG[:2]) < 1e-3
