@@ -93,8 +93,10 @@ class PlugScenario:
     """Plug-in: the stroke's command goes this far past full insertion [m]: the soft robot's tip lags its
     command by about this much to push the few newtons the receptacle's contacts take (measured: 9.4 cm
     for about 6.6 N along the socket's axis; the unplug retreat needs as much to pull)."""
-    retreat: float = 0.06
-    """Distance backed off along the axis after the grip or release [m]."""
+    retreat: float = 0.12
+    """Distance backed off along the axis after the grip or release [m]: unplug pulls the plug out against
+    the hold over it, and the soft robot's tip lags its command by about 10 cm to pull a few newtons (with
+    6 cm, held plugs stayed in)."""
     settle: float = 3.0
     """Time for the robot to reach its start pose before the task's clock starts [s]."""
     phase_timeout: float = 30.0
