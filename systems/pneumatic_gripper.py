@@ -45,7 +45,7 @@ class PneumaticGripper(LeafSystem):
 
     ``valve``: 1 to close, 0 to open. ``body_poses``: the plant's (the truth: this is the physical world,
     not the controller). ``closed``: the jaws' state. ``grasp``: 1 while the jaws hold the plug (the runner
-    switches the plant's weld constraint to it). ``grasp_error``: [lateral m, axial m, angle rad] of the
+    switches the plant's grip on with it). ``grasp_error``: [lateral m, axial m, angle rad] of the
     plug in the jaws at the last closing, NaN before one.
     """
 
@@ -98,6 +98,6 @@ class PneumaticGripper(LeafSystem):
         discrete_state.get_mutable_vector(self._state).SetFromVector([closed, grasp, switch, target])
 
     def start_closed(self, context) -> None:
-        """The plug-in task's start: the jaws closed on the plug (its weld pose is where they hold it)."""
+        """The plug-in task's start: the jaws closed on the plug (its grip pose is where they hold it)."""
         context.get_mutable_discrete_state(self._state).SetFromVector([1.0, 1.0, np.inf, 1.0])
         context.get_mutable_discrete_state(self._error).SetFromVector(np.zeros(3))

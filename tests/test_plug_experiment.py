@@ -74,7 +74,7 @@ def test_the_extended_gripper_rig_shortens_the_blind_end_of_the_unplug_stroke():
 
     path = Path(__file__).parents[1] / "diagrams" / "scenarios" / "plug_extended_gripper.yaml"
     rig = load_scenario(path)
-    assert rig.robot.tools.gripper.xyz == [0.0, 0.0, 0.12] and rig.retreat == 0.12
+    assert rig.robot.tools.gripper.xyz == [0.0, 0.0, 0.12] and rig.socket_xyz == [0.43, 0.0, 0.52]
     assert rig.robot.tools.camera.rpy_deg == load_scenario().robot.tools.camera.rpy_deg  # the rest kept
     nominal_start(rig)  # reachable: raises where it is not
     blind = rig.camera.depth_min_range - face_z_at_grasp(rig)

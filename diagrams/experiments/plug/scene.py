@@ -4,15 +4,15 @@ jaws), the gripper's jaws on the tip, and the physics between them.
 - The plug is a free body; its blades and the receptacle's slots collide (``ckm_drake.socket_plug``), and
   ``PlugRetention`` gives the receptacle's axial hold on the blades, applied as the damping of a distance
   constraint along the socket's axis (implicit in SAP, so it does not chatter).
-- The grasp is a ball constraint between the tip and the plug at the grasp point, with the pads' rubber as
-  a torsional bushing about it, both switched on and off by the runner from the ``PneumaticGripper``'s
-  ``grasp`` output (only SAP honours a constraint's active status). Not finger bodies with contact: the
-  jaws' contact would need sub-millimetre geometry stepped at well under the plant's 2 ms; what a closing
-  can grasp is decided by the gripper's capture region instead, and inside it the jaws centre the plug as
-  real parallel jaws do (the ball pulls it to the jaws' grasp point, the pads turn it square, through the
-  socket's contacts when the plug is still in it). Not a weld: a rigid grip on a plug whose blades are in
-  their slots turns every twist of the soft robot into a moment that binds the blades (probed: 3-4 N of
-  friction against the push); padded jaws give.
+- The grasp is a ball constraint between the tip and the plug at the grasp point, switched on and off by
+  the runner from the ``PneumaticGripper``'s ``grasp`` output (only SAP honours a constraint's active
+  status), with the pads' rubber as a torsional spring about it (``GripPads``, on with the same output).
+  Not finger bodies with contact: the jaws' contact would need sub-millimetre geometry stepped at well
+  under the plant's 2 ms; what a closing can grasp is decided by the gripper's capture region instead, and
+  inside it the jaws centre the plug as real parallel jaws do (the ball pulls it to the jaws' grasp point,
+  the pads turn it square, through the socket's contacts when the plug is still in it). Not a weld: a
+  rigid grip on a plug whose blades are in their slots turns every twist of the soft robot into a moment
+  that binds the blades (probed: 3-4 N of friction against the push); padded jaws give.
 """
 
 import numpy as np
@@ -64,7 +64,7 @@ class PlugScene:
         self.applied_forces = []
         """Forces on the plant's bodies besides the pads' (ExternallyAppliedSpatialForce: a test's push), set
         before the scene is added to the diagram."""
-        self.plug = self.grip = self.pads = self.tip = self.gripper = self.plant = None
+        self.plug = self.grip = self.tip = self.gripper = self.plant = None
 
     def add_bodies(self, plant) -> None:
         params, look = self.params, self.look
@@ -167,7 +167,7 @@ class PlugScene:
         self.plant.SetConstraintActiveStatus(plant_context, self.grip, on)
 
     def update(self, context) -> None:
-        """Between two control periods: the weld on while the jaws hold the plug, and the receptacle's hold
+        """Between two control periods: the grip on while the jaws hold the plug, and the receptacle's hold
         for the plug's present speed (the runner calls this; a system cannot change the plant's
         parameters)."""
         plant = self.plant
