@@ -3,8 +3,8 @@
 # instead of 8.2 cm (unplug's stroke goes on blind from there); the socket moved out with it, so that the
 # tip works where it does with the default rig.
 #   ckm plug --scenario diagrams/scenarios/plug_extended_gripper.yaml --task unplug --trials 20 --seed 1
-# Measured (README, "Eye-in-hand"): unplug succeeds here; plug-in does not (the longer held plug hides the
-# socket from the camera at the start: lost detection).
+# Measured (README, "Eye-in-hand", 2026-12-14): unplug 20/20 in 17.0 s here; plug-in cannot use this rig (the
+# longer held plug hides the socket from the camera at the start: lost detection).
 robot:
   tools:
     gripper:
