@@ -235,10 +235,13 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
             if state.stroke_twist:
                 mean = np.array(state.stroke_twist) + (twist - state.stroke_twist) / config.blind_frames
             along = float(X_WC[:3, 3] @ axis_W)
-            start, ratio = state.stroke_start or (m.depth, along), state.approach_ratio
-            moved = along - start[1]
-            if np.isfinite(m.depth) and moved > 5e-3:
-                ratio = float(np.clip((start[0] - m.depth) / config.X_CG[2, 2] / moved, 0.5, 2.0))
+            start, ratio = state.stroke_start, state.approach_ratio
+            if np.isfinite(m.depth):
+                start = start or (m.depth, along)  # the first frame with a depth
+                if along - start[1] > 5e-3:
+                    ratio = float(
+                        np.clip((start[0] - m.depth) / config.X_CG[2, 2] / (along - start[1]), 0.5, 2.0)
+                    )
             state = dataclasses.replace(
                 state, X_WC0=tuple(X_WC.ravel()), line_since=t, error=tuple(e), stroke_twist=tuple(mean),
                 stroke_start=start, approach_ratio=ratio,
