@@ -227,6 +227,12 @@ def require_positive(name: str, value: float, unit: str = "") -> None:
         raise ValueError(f"{name} = {value}; allowed: a finite number > 0{' ' + unit if unit else ''}")
 
 
+def require_nonnegative(name: str, value: float, unit: str = "") -> None:
+    """Raises ValueError naming ``name`` and its value unless it is a finite number >= 0 [``unit``]."""
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} = {value}; allowed: >= 0{' ' + unit if unit else ''}")
+
+
 def require_finite(name: str, value) -> None:
     """Raises ValueError naming ``name`` if ``value`` (a number, a list or a dict of them, nested) holds a
     NaN or an infinity."""

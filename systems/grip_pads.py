@@ -7,6 +7,8 @@ from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.params import require_nonnegative
+
 
 class GripPads(LeafSystem):
     """While ``grasp`` is on, the torque -k theta - c omega on the plug about its grasp point H (and its
@@ -33,9 +35,8 @@ class GripPads(LeafSystem):
     def __init__(self, tip_index, X_BJ: RigidTransform, plug_index, X_PH: RigidTransform,
                  stiffness: float, damping: float):  # fmt: skip
         super().__init__()
-        for name, value in (("pad stiffness", stiffness), ("pad damping", damping)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} = {value}; allowed: >= 0")
+        require_nonnegative("pad stiffness", stiffness, "N m/rad")
+        require_nonnegative("pad damping", damping, "N m s/rad")
         self._tip, self._X_BJ, self._plug, self._X_PH = tip_index, X_BJ, plug_index, X_PH
         self._k, self._c = stiffness, damping
         self._grasp = self.DeclareVectorInputPort("grasp", 1)

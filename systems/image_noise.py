@@ -6,6 +6,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from ckm_drake.params import require_nonnegative
+
 
 class ImageNoise(LeafSystem):
     """Adds zero-mean Gaussian noise of ``std`` intensity levels to each colour channel.
@@ -31,8 +33,7 @@ class ImageNoise(LeafSystem):
 
     def __init__(self, std: float, seed: int = 0):
         super().__init__()
-        if not (np.isfinite(std) and std >= 0):
-            raise ValueError(f"std = {std}; allowed: >= 0 intensity levels")
+        require_nonnegative("std", std, "intensity levels")
         self._std, self._seed = std, seed
         self._bank = None  # drawn on first use, when the image size is known
         self._image = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))

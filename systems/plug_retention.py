@@ -6,6 +6,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.params import require_nonnegative
+
 
 class PlugRetention(LeafSystem):
     """The damping c [N s/m] that makes the axial force c * v equal the receptacle's hold F_ret at the
@@ -34,8 +36,7 @@ class PlugRetention(LeafSystem):
     def __init__(self, plug_body_index, X_WR: RigidTransform, blade_length: float, force: float,
                  contact_depth: float = 0.0, ramp: float = 2e-3, v_smooth: float = 2e-4):  # fmt: skip
         super().__init__()
-        if not (np.isfinite(force) and force >= 0):
-            raise ValueError(f"retention force = {force}; allowed: >= 0 N")
+        require_nonnegative("retention force", force, "N")
         if not 0 <= contact_depth < blade_length:
             raise ValueError(f"contact depth = {contact_depth}; allowed: 0 to {blade_length} m (the blade)")
         self._contact = contact_depth
