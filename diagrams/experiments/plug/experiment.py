@@ -310,10 +310,12 @@ def _initial_plug_pose(diagram, context, scene: PlugScene, trial: Trial) -> None
 
 def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *, out_dir: Path, tag: str,
               record: bool = False, progress=None, hardware: Hardware | None = None,
-              max_time: float | None = None):  # fmt: skip
+              max_time: float | None = None, probe=None):  # fmt: skip
     """One trial; writes ``{tag}.csv`` as it goes; returns (its result, its rows). On the robot
     (``hardware``) the robot is enabled for the trial only, and nothing measures the outcome: the result
-    says so. ``max_time`` [s] cuts the trial short (a benchmark's first seconds; judged where it stops)."""
+    says so. ``max_time`` [s] cuts the trial short (a benchmark's first seconds; judged where it stops).
+    ``probe(diagram, context, scene)``, if given, is called every control period (``scripts/probe_plug.py``
+    logs the truth with it)."""
     trial = draw_trial(scenario, task, seed)
     columns = runner.log_columns(log_inputs())
     meshcat = runner.new_meshcat(record, frame=([-0.1, -0.2, 0.0], [0.5, 0.2, 0.7]))
@@ -330,6 +332,8 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
         def after_chunk(ctx) -> bool:
             if simulated:
                 scene.update(ctx)
+            if probe is not None:
+                probe(diagram, ctx, scene)
             phase = Phase(int(diagram.GetOutputPort("phase").Eval(ctx)[0]))
             if phase in (Phase.DONE, Phase.FAILED):
                 ended.setdefault("t", ctx.get_time())

@@ -1,0 +1,114 @@
+"""Logs one simulated plug trial's truth every control period, beside what the robot knows: the jaws' error
+in the plug's grasp frame H (true, and as the slider estimate has it), the tracker's measurement beside the
+true depth of the plug's or socket's tracking point, the task's phase and approach ratio, the insertion.
+The trial's own CSV logs only what the robot knows, plus insertion and grasp; this is what found the
+stroke's and the jams' causes.
+
+Run: .venv/bin/python scripts/probe_plug.py unplug 3 [--scenario YAML] [--out DIR]
+Writes DIR/probe_{task}_{seed}.csv (default DIR: out/probe) and prints the stroke's summary.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent.parent))
+from ckm_drake.images import image_to_rgb  # noqa: E402
+from diagrams.cli import DEFAULT_MODEL  # noqa: E402
+from diagrams.experiments.plug.experiment import X_TC, X_TG, load_model, run_trial  # noqa: E402
+from diagrams.experiments.plug.scenario import load_scenario  # noqa: E402
+from diagrams.experiments.plug.scene import X_PH  # noqa: E402
+
+COLUMNS = [
+    "t",
+    "phase",
+    "ratio",
+    "jaw_x",
+    "jaw_y",
+    "jaw_z",
+    "est_x",
+    "est_y",
+    "est_z",
+    "angle_deg",
+    "depth_m",
+    "true_depth_m",
+    "source",
+    "found",
+    "insertion_m",
+    "grasp",
+]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("task", choices=["unplug", "plugin"])
+    p.add_argument("seed", type=int)
+    p.add_argument("--scenario")
+    p.add_argument("--out", default="out/probe")
+    p.add_argument(
+        "--frames", type=float, nargs="*", default=[], help="save the camera's image at these times [s]"
+    )
+    args = p.parse_args()
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    X_TG_, X_TC_ = X_TG(scenario), X_TC(scenario)
+    offset = scenario.socket.plug_body[2] / 2 * (-1 if args.task == "unplug" else 1)
+    rows = []
+    frames = sorted(args.frames)
+
+    def probe(diagram, context, scene) -> None:
+        plant = scene.plant
+        pc = plant.GetMyContextFromRoot(context)
+        X_WH = plant.EvalBodyPoseInWorld(pc, scene.plug) @ X_PH(scene.params)
+        if args.task == "plugin":
+            X_WH = scene.X_WR @ X_PH(scene.params)  # the grasp frame where the plug ends fully in
+        X_WT = (
+            diagram.GetSubsystemByName("station")
+            .GetOutputPort("robot.X_WT")
+            .Eval(diagram.GetSubsystemByName("station").GetMyContextFromRoot(context))
+        )
+        X_WG = plant.CalcRelativeTransform(pc, plant.world_frame(), plant.GetFrameByName("gripper"))
+        X_HG, X_HG_est = X_WH.inverse() @ X_WG, X_WH.inverse() @ X_WT @ X_TG_
+        X_WC = X_WG @ X_TG_.inverse() @ X_TC_
+        target = X_WH.multiply([0.0, 0.0, offset]) if args.task == "unplug" else scene.X_WR.translation()
+        state = diagram.GetOutputPort("task_state").Eval(context)
+        m = (
+            diagram.GetSubsystemByName("camera0.tracker")
+            .GetOutputPort("target")
+            .Eval(diagram.GetSubsystemByName("camera0.tracker").GetMyContextFromRoot(context))
+        )
+        if frames and context.get_time() >= frames[0] - 1e-9:
+            station = diagram.GetSubsystemByName("station")
+            image = station.GetOutputPort("camera0.rgb_image").Eval(station.GetMyContextFromRoot(context))
+            name = out / f"frame_{args.task}_{args.seed}_{frames.pop(0):.2f}.png"
+            cv2.imwrite(str(name), cv2.cvtColor(image_to_rgb(image), cv2.COLOR_RGB2BGR))
+        angle = np.degrees(X_HG.rotation().ToAngleAxis().angle())
+        rows.append(
+            [context.get_time(), int(state.phase), state.approach_ratio, *X_HG.translation(),
+             *X_HG_est.translation(), angle, m.depth, X_WC.inverse().multiply(target)[2], m.depth_source,
+             int(m.found), diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0],
+             diagram.GetOutputPort("truth.grasp").Eval(context)[0]]
+        )  # fmt: skip
+
+    result, _ = run_trial(scenario, args.task, args.seed, load_model(DEFAULT_MODEL, scenario), out_dir=out,
+                          tag=f"trial_{args.task}_{args.seed}", probe=probe)  # fmt: skip
+    path = out / f"probe_{args.task}_{args.seed}.csv"
+    with path.open("w") as f:
+        f.write(",".join(COLUMNS) + "\n")
+        for r in rows:
+            f.write(",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in r) + "\n")
+    print(f"{args.task} seed {args.seed}: {'success' if result['success'] else result['reason']}; {path}")
+    for phase in (3, 4):  # the stroke's start and end, and the grip's
+        at = [r for r in rows if r[1] == phase]
+        for r in at[:1] + at[-1:]:
+            print(f"  phase {phase} t {r[0]:6.2f}: jaws in H {np.round(np.array(r[3:6]) * 1e3, 2)} mm, "
+                  f"estimate {np.round(np.array(r[6:9]) * 1e3, 2)} mm, ratio {r[2]:.3f}, "
+                  f"Z {r[10]:.4f} (true {r[11]:.4f}, {r[12]})")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
