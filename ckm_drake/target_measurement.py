@@ -13,6 +13,7 @@ beyond the minimum range.
 
 import dataclasses
 
+import cv2
 import numpy as np
 
 from ckm_drake.servo import CameraIntrinsics
@@ -29,8 +30,9 @@ class TargetMeasurement:
     depth: float = np.nan
     """Z of the tracking point in the camera frame [m]."""
     depth_source: str = ""
-    """'depth' (the depth image), 'face' (a plug's back face in it), 'wall' (the wall plane around a plug),
-    'slots' (the slots' spacing) or 'box' (the plug's width)."""
+    """'depth' (the depth image), 'face' (a plug's back face in it), 'colour' (that face followed by its
+    colour, closer than the depth's range), 'wall' (the wall plane around a plug), 'slots' (the slots'
+    spacing) or 'box' (the plug's width)."""
     roll: float = np.nan
     """The slots' line against the image's x axis [rad] (NaN when the slots are not seen, or cut)."""
     cut: bool = False
@@ -41,12 +43,30 @@ class TargetMeasurement:
     """The wall's unit normal in the camera frame, towards the camera (NaN without depth)."""
     box: np.ndarray = dataclasses.field(default_factory=lambda: np.full(4, np.nan))
     score: float = 0.0
+    face: "FaceTrack | None" = None
+    """A plug's back face as last seen (its colour, extent and size cue), to follow it by its colour."""
 
     @property
     def found(self) -> bool:
         """Whether image processing found the target's own features (the slots, whole or cut, or a plug's
         back face), not only a box: what a track can be kept by when the detector misses a frame."""
-        return self.valid and (np.isfinite(self.roll) or self.cut or self.depth_source == "face")
+        return self.valid and (np.isfinite(self.roll) or self.cut or self.depth_source in ("face", "colour"))
+
+
+@dataclasses.dataclass(frozen=True)
+class FaceTrack:
+    """A plug's back face in the image: what follows it by its colour once it is nearer than the depth's
+    minimum range (:func:`colour_face`)."""
+
+    rgb: np.ndarray
+    """The face's colour: the median of the pixels on its plane in the depth image."""
+    extent: np.ndarray
+    """[u0, v0, u1, v1]: its pixels' 2nd to 98th percentiles [px] (:func:`colour_extent`)."""
+    scale: float
+    """Z times the extent's height [m px], from the frames with both (its height is the plug's, so Z goes
+    as one over it); a running mean."""
+    time: float
+    """When it was last seen [s]."""
 
 
 def _grow(box, factor: float, width: int, height: int) -> tuple[int, int, int, int]:
@@ -164,7 +184,49 @@ def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal,
     if min(corners) < min_range + 3e-3:
         return None  # part of the face is nearer than the depth's range: what is left is not all of it
     pixel = np.array([(u0 + u1) / 2, (v0 + v1) / 2])
-    return pixel, plane_depth(normal, centre, intrinsics, pixel)
+    return pixel, plane_depth(normal, centre, intrinsics, pixel), np.array([u0, v0, u1, v1]), (us, vs)
+
+
+def colour_face(rgb: np.ndarray, last: FaceTrack, tolerance: float = 20.0, max_growth: float = 1.25):
+    """A plug's back face found by its colour near where it was: (pixel [px], Z [m], extent) or None.
+
+    The face is where :func:`colour_extent` finds it, its centre the tracking point (as :func:`plug_face`)
+    and Z the face's ``scale`` over the extent's height; None where its height is not between 0.95 times
+    the last one and ``max_growth`` times it (the camera approaches and the face grows, a frame apart by a
+    few per cent), or its scale is unknown."""
+    extent = colour_extent(rgb, last.rgb, last.extent, tolerance)
+    if extent is None or not np.isfinite(last.scale):
+        return None
+    height, last_height = extent[3] - extent[1], last.extent[3] - last.extent[1]
+    if not 0.95 * last_height <= height <= max_growth * last_height:
+        return None
+    return (extent[:2] + extent[2:]) / 2, last.scale / height, extent
+
+
+def colour_extent(rgb: np.ndarray, colour, near, tolerance: float = 20.0):
+    """The extent [u0, v0, u1, v1] (2nd to 98th percentiles [px]) of the largest connected piece of the
+    pixels within ``tolerance`` (8-bit levels, each channel) of ``colour`` inside ``near`` [px] grown by a
+    third, or None where that piece touches the window's edge or the image's (it runs on into a like
+    colour, or out of the picture). For a plug's face: its cable stub, its sides (shaded) and the plate
+    around it differ in colour or shade."""
+    h, w = rgb.shape[:2]
+    x0, y0, x1, y1 = _grow(near, 1 / 3, w, h)
+    if x1 - x0 < 4 or y1 - y0 < 4:
+        return None
+    patch = rgb[y0:y1, x0:x1, :3].astype(np.int16)
+    mask = (np.abs(patch - np.asarray(colour, np.int16)).max(axis=2) <= tolerance).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if count < 2:
+        return None
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    bx, by, bw, bh = stats[k, :4]
+    at_window = bx == 0 or by == 0 or bx + bw == x1 - x0 or by + bh == y1 - y0
+    at_image = x0 + bx == 0 or y0 + by == 0 or x0 + bx + bw == w or y0 + by + bh == h
+    if at_window or at_image:
+        return None
+    vs, us = np.nonzero(labels == k)
+    (u0, u1), (v0, v1) = np.percentile(us + x0, [2, 98]), np.percentile(vs + y0, [2, 98])
+    return np.array([u0, v0, u1, v1])
 
 
 def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
@@ -177,13 +239,14 @@ def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
 
 def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: float, target: str,
                    plug_width: float, plug_proud: float = 0.03, clear=None, half_length: float = np.nan,
-                   min_range: float = 0.0) -> TargetMeasurement:  # fmt: skip
+                   min_range: float = 0.0, face: FaceTrack | None = None) -> TargetMeasurement:  # fmt: skip
     """The measurement for one frame, from the best detection of the target's class (or None).
 
     A socket: the slots' midpoint, Z from the depth image or the slots' spacing (``clear`` and
     ``half_length``, NaN for the slots' nominal: as in ``find_slots``). A plug: its back face in the
-    depth image (:func:`plug_face`, ``min_range``: the depth's); else its box's centre ``plug_proud``
-    [m] in front of the wall plate around it; else the depth inside its box; else its width."""
+    depth image (:func:`plug_face`, ``min_range``: the depth's); else, with the ``face`` an earlier frame
+    saw, that face by its colour (:func:`colour_face`); else its box's centre ``plug_proud`` [m] in front
+    of the wall plate around it; else the depth inside its box; else its width."""
     if detection is None:
         return TargetMeasurement(time=time)
     box = np.asarray(detection.box, float)
@@ -197,13 +260,25 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
             z, source = intrinsics.fx * BLADE_SPACING / slots.spacing, "slots"
     normal, point = wall_plane(depth, intrinsics, box) if depth is not None else (np.full(3, np.nan),) * 2
     wall = np.all(np.isfinite(normal))
-    face = (
+    seen = (
         plug_face(depth, intrinsics, box, normal, point, min_range=min_range)
         if target == "plug" and wall
         else None
     )
-    if face is not None:
-        (pixel, z), source = face, "face"
+    followed = colour_face(rgb, face) if seen is None and face is not None else None
+    if seen is not None:
+        pixel, z, extent, (us, vs) = seen
+        source = "face"
+        colour = np.median(rgb[vs, us, :3], axis=0)
+        by_colour = colour_extent(rgb, colour, extent)  # its height, as colour_face will measure it
+        scale = z * (by_colour[3] - by_colour[1]) if by_colour is not None else np.nan
+        if face is not None and np.isfinite(face.scale):
+            scale = face.scale if not np.isfinite(scale) else 0.8 * face.scale + 0.2 * scale
+        face = FaceTrack(colour, extent if by_colour is None else by_colour, float(scale), time)
+    elif followed is not None:
+        pixel, z, extent = followed
+        source = "colour"
+        face = dataclasses.replace(face, extent=extent, time=time)
     elif target == "plug" and wall:
         z, source = plane_depth(normal, point, intrinsics, pixel) - plug_proud * abs(normal[2]), "wall"
     elif depth is not None and np.isfinite(z_depth := box_depth(depth, box)):
@@ -213,5 +288,5 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
     return TargetMeasurement(
         valid=bool(np.isfinite(z)), time=time, pixel=np.asarray(pixel, float), depth=float(z),
         depth_source=source, roll=float(roll), cut=cut, half_length=seen_half, normal=normal, box=box,
-        score=float(detection.score),
+        score=float(detection.score), face=face if source in ("face", "colour") else None,
     )  # fmt: skip

@@ -73,9 +73,13 @@ class TargetTracker(LeafSystem):
         )
         measurement = TargetMeasurement(time=result.image_time)
         last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
-        coasting = best is None and last.found and result.image_time - last.time <= self._coast
+        face = last.face if last.face and result.image_time - last.face.time <= self._coast else None
+        coasting = (
+            best is None and (last.found or face is not None) and result.image_time - last.time <= self._coast
+        )
+        last_box = last.box if np.all(np.isfinite(last.box)) else face.extent if face else last.box
         if coasting:  # YOLO missed it: the slots or the plug's face, near where they were, carry the track
-            x0, y0, x1, y1 = last.box
+            x0, y0, x1, y1 = last_box
             w, h = (x1 - x0) / 3, (y1 - y0) / 3
             best = Detection(np.array([x0 - w, y0 - h, x1 + w, y1 + h]), -1, self._target, 0.0)
         if best is not None:
@@ -98,13 +102,20 @@ class TargetTracker(LeafSystem):
                 clear=self._clear if masked else None,
                 half_length=last.half_length,
                 min_range=self._min_range,
+                face=face,
             )
             if coasting:
                 if measurement.found:  # the last box, moved with what was found
-                    box = np.asarray(last.box, float) + np.tile(measurement.pixel - last.pixel, 2)
-                    measurement = dataclasses.replace(measurement, box=box)
+                    moved = measurement.pixel - (
+                        last.pixel if last.found else (face.extent[:2] + face.extent[2:]) / 2
+                    )
+                    measurement = dataclasses.replace(
+                        measurement, box=np.asarray(last_box, float) + np.tile(moved, 2)
+                    )
                 else:
                     measurement = TargetMeasurement(time=result.image_time)
+        if measurement.face is None and face is not None:  # a face missed for a frame is looked for again
+            measurement = dataclasses.replace(measurement, face=face)
         half = measurement.half_length  # whole slots beside the tool: its running mean, kept across misses
         if np.isfinite(last.half_length):
             half = last.half_length if not np.isfinite(half) else 0.8 * last.half_length + 0.2 * half

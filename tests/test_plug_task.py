@@ -1,6 +1,8 @@
 """The eye-in-hand task: the align servo converges on a moving camera, the phases run in order, a lost
 detection and a timeout end a trial, and the wall's normal and depth are measured from a depth image."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -280,10 +282,59 @@ def test_a_plug_is_tracked_by_its_back_face_not_its_cable():
         centre[1] + face_px[1] / 2,
     )
     n, point = wall_plane(depth, INTR, box)
-    pixel, z = plug_face(depth, INTR, box, n, point)
+    pixel, z, *_ = plug_face(depth, INTR, box, n, point)
     assert np.linalg.norm(pixel - centre) < 1.5
     assert z == pytest.approx(z_face, abs=1e-3)
     assert plug_face(depth, INTR, box, n, point, min_range=z_face - 2e-3) is None  # at the range's edge
+
+
+def plug_frame(z_face: float, centre, min_range: float, face_rgb=(62, 54, 74)):
+    """A synthetic frame of a plug seen square on: a cream wall plate 30 mm behind the plug's dark 32 x 22
+    mm back face, its cable stub (black) from the face's centre out to the left, a shaded side to its right;
+    colour and depth aligned, the depth 0 nearer than ``min_range``. Returns (rgb, depth, face box [px])."""
+    v, u = np.mgrid[0:480, 0:640]
+    half = INTR.fx * np.array([0.032, 0.022]) / z_face / 2
+    cx, cy = centre
+    face = (np.abs(u - cx) < half[0]) & (np.abs(v - cy) < half[1])
+    side = (u >= cx + half[0]) & (u < cx + half[0] + 0.15 * half[0]) & (np.abs(v - cy) < half[1])
+    r = INTR.fx * 0.0035 / z_face
+    stub = (u < cx + r) & (u > cx - 3 * half[0]) & (np.abs(v - cy) < r)
+    rgb = np.empty((480, 640, 3), np.uint8)
+    rgb[:] = (232, 222, 180)
+    rgb[side] = (22, 20, 24)
+    rgb[face] = face_rgb
+    rgb[stub] = (12, 12, 12)
+    rgb = np.clip(rgb + np.random.default_rng(1).normal(0, 2.0, rgb.shape), 0, 255).astype(np.uint8)
+    depth = np.full((480, 640), z_face + 0.03)
+    depth[face | side] = z_face
+    depth[stub] = z_face - 0.01
+    depth = np.where(depth >= min_range, np.round(depth / 1e-3) * 1e-3, 0.0).astype(np.float32)
+    return rgb, depth, (cx - 3 * half[0], cy - half[1], cx + 1.15 * half[0], cy + half[1])
+
+
+def test_a_plug_face_nearer_than_the_depth_s_range_is_followed_by_its_colour():
+    """Seen at 0.13 m, the face is found in the depth image and its colour and size kept; at 0.10 m, where
+    the depth image has none of it (its range starts at 0.11 m), it is found by its colour: its centre
+    within 1.5 px, its Z within 2 %, the measurement the target's own (a stroke servos on it). Where its
+    colour runs on into the plate's (a face the plate's colour), it is not taken."""
+    from ckm_drake.target_measurement import measure_target
+    from ckm_drake.yolo import Detection
+
+    def at(z, centre, face=None, colour=(62, 54, 74)):
+        rgb, depth, box = plug_frame(z, centre, 0.11, colour)
+        detection = Detection(np.array(box), 0.9, "plug", 1)
+        return measure_target(rgb, depth, INTR, detection, 0.0, "plug", 0.032, min_range=0.11, face=face)
+
+    first = at(0.13, (300.0, 250.0))
+    assert first.depth_source == "face" and first.face is not None
+    for z in (0.125, 0.12):  # the scale's running mean over a few frames
+        first = at(z, (302.0, 250.0), first.face)
+    near = at(0.10, (310.0, 246.0), first.face)
+    assert near.depth_source == "colour" and near.found
+    assert np.linalg.norm(near.pixel - [310.0, 246.0]) < 1.5
+    assert near.depth == pytest.approx(0.10, rel=0.02)
+    plate_coloured = dataclasses.replace(first.face, rgb=np.array([232.0, 222.0, 180.0]))
+    assert at(0.10, (310.0, 246.0), plate_coloured, colour=(232, 222, 180)).depth_source != "colour"
 
 
 def test_detect_turns_left_to_find_a_target_hidden_at_the_image_s_left():
