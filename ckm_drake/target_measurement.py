@@ -61,10 +61,15 @@ class FaceTrack:
     rgb: np.ndarray
     """The face's colour: the median of the pixels on its plane in the depth image."""
     extent: np.ndarray
-    """[u0, v0, u1, v1]: its pixels' 2nd to 98th percentiles [px] (:func:`colour_extent`)."""
+    """[u0, v0, u1, v1]: its edges [px] (:func:`colour_extent`)."""
     scale: float
     """Z times the extent's height [m px], from the frames with both (its height is the plug's, so Z goes
     as one over it); a running mean."""
+    aspect: float
+    """The extent's width over its height, seen whole."""
+    tolerance: float
+    """How far from ``rgb`` its pixels may be (8-bit levels, each channel): 3 + 4 robust standard deviations
+    of its pixels' colour (the camera's noise), 6 to 20."""
     time: float
     """When it was last seen [s]."""
 
@@ -187,46 +192,56 @@ def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal,
     return pixel, plane_depth(normal, centre, intrinsics, pixel), np.array([u0, v0, u1, v1]), (us, vs)
 
 
-def colour_face(rgb: np.ndarray, last: FaceTrack, tolerance: float = 20.0, max_growth: float = 1.25):
+def colour_face(rgb: np.ndarray, last: FaceTrack, max_growth: float = 1.25):
     """A plug's back face found by its colour near where it was: (pixel [px], Z [m], extent) or None.
 
     The face is where :func:`colour_extent` finds it, its centre the tracking point (as :func:`plug_face`)
-    and Z the face's ``scale`` over the extent's height; None where its height is not between 0.95 times
-    the last one and ``max_growth`` times it (the camera approaches and the face grows, a frame apart by a
-    few per cent), or its scale is unknown."""
-    extent = colour_extent(rgb, last.rgb, last.extent, tolerance)
-    if extent is None or not np.isfinite(last.scale):
+    and Z the face's ``scale`` over the extent's height. Cut by the image's left or right edge (the camera
+    sits beside the jaws: close up, the plug runs out of the picture sideways), its other side is where
+    the face's ``aspect`` puts it. None where its height is not between 0.95 times the last one and
+    ``max_growth`` times it (the camera approaches and the face grows, a frame apart by a few per cent),
+    or its scale is unknown."""
+    found = colour_extent(rgb, last.rgb, last.extent, last.tolerance)
+    if found is None or not np.isfinite(last.scale):
         return None
+    extent, side = found
     height, last_height = extent[3] - extent[1], last.extent[3] - last.extent[1]
     if not 0.95 * last_height <= height <= max_growth * last_height:
         return None
+    if side == "left":
+        extent[0] = extent[2] - last.aspect * height
+    elif side == "right":
+        extent[2] = extent[0] + last.aspect * height
     return (extent[:2] + extent[2:]) / 2, last.scale / height, extent
 
 
 def colour_extent(rgb: np.ndarray, colour, near, tolerance: float = 20.0):
-    """The extent [u0, v0, u1, v1] (2nd to 98th percentiles [px]) of the largest connected piece of the
-    pixels within ``tolerance`` (8-bit levels, each channel) of ``colour`` inside ``near`` [px] grown by a
-    third, or None where that piece touches the window's edge or the image's (it runs on into a like
-    colour, or out of the picture). For a plug's face: its cable stub, its sides (shaded) and the plate
-    around it differ in colour or shade."""
+    """(extent [u0, v0, u1, v1], side) of the largest connected piece of the pixels within ``tolerance``
+    (8-bit levels, each channel) of ``colour`` inside ``near`` [px] grown by a third, opened by a 3 x 3
+    square (a pixel of a near colour beside it does not join it): its outer edges [px], and '' or the
+    image's edge that cuts it,
+    'left' or 'right'. None where the
+    piece touches the window's edge (it runs on into a like colour), the image's top or bottom, or both its
+    sides. For a plug's face: its cable stub, its sides (shaded) and the plate around it differ in colour
+    or shade."""
     h, w = rgb.shape[:2]
     x0, y0, x1, y1 = _grow(near, 1 / 3, w, h)
     if x1 - x0 < 4 or y1 - y0 < 4:
         return None
     patch = rgb[y0:y1, x0:x1, :3].astype(np.int16)
     mask = (np.abs(patch - np.asarray(colour, np.int16)).max(axis=2) <= tolerance).astype(np.uint8)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))  # no stray pixel joins it
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if count < 2:
         return None
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     bx, by, bw, bh = stats[k, :4]
-    at_window = bx == 0 or by == 0 or bx + bw == x1 - x0 or by + bh == y1 - y0
-    at_image = x0 + bx == 0 or y0 + by == 0 or x0 + bx + bw == w or y0 + by + bh == h
-    if at_window or at_image:
+    left, right = x0 + bx == 0, x0 + bx + bw == w
+    window = (bx == 0 and not left) or (bx + bw == x1 - x0 and not right) or by == 0 or by + bh == y1 - y0
+    if window or (left and right):
         return None
-    vs, us = np.nonzero(labels == k)
-    (u0, u1), (v0, v1) = np.percentile(us + x0, [2, 98]), np.percentile(vs + y0, [2, 98])
-    return np.array([u0, v0, u1, v1])
+    extent = np.array([x0 + bx, y0 + by, x0 + bx + bw, y0 + by + bh], float) - [0.5, 0.5, 0.5, 0.5]
+    return extent, ("left" if left else "right" if right else "")
 
 
 def plane_depth(normal, point, intrinsics: CameraIntrinsics, pixel) -> float:
@@ -269,12 +284,20 @@ def measure_target(rgb, depth, intrinsics: CameraIntrinsics, detection, time: fl
     if seen is not None:
         pixel, z, extent, (us, vs) = seen
         source = "face"
-        colour = np.median(rgb[vs, us, :3], axis=0)
-        by_colour = colour_extent(rgb, colour, extent)  # its height, as colour_face will measure it
-        scale = z * (by_colour[3] - by_colour[1]) if by_colour is not None else np.nan
-        if face is not None and np.isfinite(face.scale):
+        pixels = rgb[vs, us, :3].astype(float)
+        colour = np.median(pixels, axis=0)
+        spread = 1.4826 * np.median(np.abs(pixels - colour), axis=0).max()
+        tolerance = float(np.clip(3 + 4 * spread, 6, 20))
+        found = colour_extent(rgb, colour, extent, tolerance)  # its size as colour_face will measure it
+        by_colour = found[0] if found is not None and not found[1] else None
+        scale, aspect = np.nan, np.nan
+        if by_colour is not None:
+            scale, extent = z * (by_colour[3] - by_colour[1]), by_colour
+            aspect = (extent[2] - extent[0]) / (extent[3] - extent[1])
+        if face is not None and np.isfinite(face.scale):  # running means
             scale = face.scale if not np.isfinite(scale) else 0.8 * face.scale + 0.2 * scale
-        face = FaceTrack(colour, extent if by_colour is None else by_colour, float(scale), time)
+            aspect = face.aspect if not np.isfinite(aspect) else 0.8 * face.aspect + 0.2 * aspect
+        face = FaceTrack(colour, extent, float(scale), float(aspect), tolerance, time)
     elif followed is not None:
         pixel, z, extent = followed
         source = "colour"

@@ -288,7 +288,7 @@ def test_a_plug_is_tracked_by_its_back_face_not_its_cable():
     assert plug_face(depth, INTR, box, n, point, min_range=z_face - 2e-3) is None  # at the range's edge
 
 
-def plug_frame(z_face: float, centre, min_range: float, face_rgb=(62, 54, 74)):
+def plug_frame(z_face: float, centre, min_range: float, face_rgb=(62, 54, 74), plate_rgb=(232, 222, 180)):
     """A synthetic frame of a plug seen square on: a cream wall plate 30 mm behind the plug's dark 32 x 22
     mm back face, its cable stub (black) from the face's centre out to the left, a shaded side to its right;
     colour and depth aligned, the depth 0 nearer than ``min_range``. Returns (rgb, depth, face box [px])."""
@@ -300,7 +300,7 @@ def plug_frame(z_face: float, centre, min_range: float, face_rgb=(62, 54, 74)):
     r = INTR.fx * 0.0035 / z_face
     stub = (u < cx + r) & (u > cx - 3 * half[0]) & (np.abs(v - cy) < r)
     rgb = np.empty((480, 640, 3), np.uint8)
-    rgb[:] = (232, 222, 180)
+    rgb[:] = plate_rgb
     rgb[side] = (22, 20, 24)
     rgb[face] = face_rgb
     rgb[stub] = (12, 12, 12)
@@ -315,13 +315,15 @@ def plug_frame(z_face: float, centre, min_range: float, face_rgb=(62, 54, 74)):
 def test_a_plug_face_nearer_than_the_depth_s_range_is_followed_by_its_colour():
     """Seen at 0.13 m, the face is found in the depth image and its colour and size kept; at 0.10 m, where
     the depth image has none of it (its range starts at 0.11 m), it is found by its colour: its centre
-    within 1.5 px, its Z within 2 %, the measurement the target's own (a stroke servos on it). Where its
-    colour runs on into the plate's (a face the plate's colour), it is not taken."""
+    within 1.5 px, its Z within 2 %, the measurement the target's own (a stroke servos on it). Followed on
+    to 0.07 m, where the image's left edge cuts it, its centre comes from its right edge and its shape.
+    A face within 13 levels of its plate's colour (a dark plate, seen in a trial) is still told from it;
+    one whose colour runs on into the plate's (the plate's colour) is not taken."""
     from ckm_drake.target_measurement import measure_target
     from ckm_drake.yolo import Detection
 
-    def at(z, centre, face=None, colour=(62, 54, 74)):
-        rgb, depth, box = plug_frame(z, centre, 0.11, colour)
+    def at(z, centre, face=None, colour=(62, 54, 74), plate=(232, 222, 180)):
+        rgb, depth, box = plug_frame(z, centre, 0.11, colour, plate)
         detection = Detection(np.array(box), 0.9, "plug", 1)
         return measure_target(rgb, depth, INTR, detection, 0.0, "plug", 0.032, min_range=0.11, face=face)
 
@@ -333,6 +335,16 @@ def test_a_plug_face_nearer_than_the_depth_s_range_is_followed_by_its_colour():
     assert near.depth_source == "colour" and near.found
     assert np.linalg.norm(near.pixel - [310.0, 246.0]) < 1.5
     assert near.depth == pytest.approx(0.10, rel=0.02)
+    track = near
+    for z, u in zip((0.094, 0.088, 0.082, 0.077, 0.072), (280.0, 240.0, 200.0, 160.0, 120.0), strict=True):
+        track = at(z, (u, 246.0), track.face)
+        assert track.depth_source == "colour"
+    assert track.pixel[0] - INTR.fx * 0.032 / 0.072 / 2 < 0  # cut by the image's edge
+    assert np.linalg.norm(track.pixel - [120.0, 246.0]) < 2.0
+    assert track.depth == pytest.approx(0.072, rel=0.02)
+    dark = {"colour": (67, 59, 66), "plate": (80, 73, 71)}
+    seen = at(0.12, (302.0, 250.0), **dark)
+    assert at(0.10, (310.0, 246.0), seen.face, **dark).depth_source == "colour"
     plate_coloured = dataclasses.replace(first.face, rgb=np.array([232.0, 222.0, 180.0]))
     assert at(0.10, (310.0, 246.0), plate_coloured, colour=(232, 222, 180)).depth_source != "colour"
 
