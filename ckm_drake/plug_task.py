@@ -250,8 +250,9 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
         v_W = axis_W * config.stroke_speed
         if state.stroke_twist:  # blind after a servoed part: on as the camera last had to go, ...
             v_W = np.asarray(state.X_WC0, float).reshape(4, 4)[:3, :3] @ np.array(state.stroke_twist)[:3]
-            if standoff > 0:  # ... the approach at the speed that is the plan's in truth
-                v_W = v_W + (config.stroke_speed / state.approach_ratio - v_W @ axis_W) * axis_W
+            # ... along the axis at the speed that is the plan's in truth (the press too: its length is
+            # the lead over the tip that pushes, measured in truth)
+            v_W = v_W + (config.stroke_speed / state.approach_ratio - v_W @ axis_W) * axis_W
         return state, line_twist(config, state, X_WC, v_W, t - state.line_since)
     if state.phase is Phase.GRIP:
         if elapsed < config.grip_wait:

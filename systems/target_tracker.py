@@ -41,8 +41,9 @@ class TargetTracker(LeafSystem):
 
     A target that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
     the jaws) is still tracked by its own features (a socket's slots, a plug's back face in the depth
-    image), searched for inside the last frame's box grown by a third, for as long as they are found in
-    frames no more than ``coast`` seconds apart.
+    image or, nearer than its range, by the face's colour), searched for inside the last frame's box grown
+    by a third, for as long as they are found in frames no more than ``coast`` seconds apart. A plug's
+    face (``TargetMeasurement.face``) missed for a frame is kept that long and looked for again.
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,

@@ -395,3 +395,26 @@ def test_a_blind_stroke_ends_at_the_grasp_however_far_off_the_estimate_is_along_
     _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
     assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.02)
     assert p_RG[2] == pytest.approx(c.target_offset, abs=1e-3) and np.hypot(*p_RG[:2]) < 1e-3
+
+
+@pytest.mark.parametrize("scale", [0.85, 1.2])
+def test_the_press_goes_its_length_in_truth_however_far_off_the_estimate_is(scale):
+    """Plug-in's stroke presses ``press`` past full insertion, the real camera moving ``scale`` times as far
+    as the estimate says, blind from 0.8 s into the stroke (the servo's average still catching up with its
+    moving goal). With nothing in the way (no socket's contacts), the jaws end the press its length past
+    the final pose within 1.5 mm: the lead over the tip that pushes is the plan's in truth. At the servo's
+    averaged speed the camera ran on past the socket's face here (the average still held the catch-up), and
+    a trial's press fell 25 % short (the estimate's Jacobian)."""
+    from ckm_drake.target_measurement import TargetMeasurement
+
+    press = 0.05
+    c = config("plugin", stroke=0.07 + press)
+
+    def blind_late(state, m):
+        if state.phase is Phase.STROKE and m.time - state.since > 0.8:
+            return TargetMeasurement(time=m.time)
+        return m
+
+    _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
+    assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.03)
+    assert p_RG[2] == pytest.approx(c.target_offset - press, abs=1.5e-3)

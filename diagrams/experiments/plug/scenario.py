@@ -89,10 +89,11 @@ class PlugScenario:
     """Speed limit of the camera in the servo phases [m/s]."""
     stroke_speed: float = 0.01
     """Speed of the final stroke along the socket's axis [m/s]."""
-    press: float = 0.12
-    """Plug-in: the stroke's command goes this far past full insertion [m]: the soft robot's tip lags its
-    command by about this much to push the few newtons the receptacle's contacts take (measured: 9.4 cm
-    for about 6.6 N along the socket's axis; the unplug retreat needs as much to pull)."""
+    press: float = 0.16
+    """Plug-in: the stroke's command goes this far past full insertion [m], in truth (the estimate's pace
+    set by the approach ratio): the soft robot's tip lags its command by about this much to push the few
+    newtons the receptacle's contacts take (probed, seed 1: 12 cm, of which the estimate then moved only
+    80 % in truth, left the blades creeping at 6 mm in, where the contacts' hold ramps in)."""
     retreat: float = 0.12
     """Distance backed off along the axis after the grip or release [m]: unplug pulls the plug out against
     the hold over it, and the soft robot's tip lags its command by about 10 cm to pull a few newtons (with
