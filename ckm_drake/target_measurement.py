@@ -6,9 +6,10 @@ A socket's tracking point is its slots' midpoint (``ckm_drake.tracking_point``),
 its back face, found in the depth image as the plane most of what stands out of the wall lies on (its
 cable stub, a cylinder out of the face, lies on none, and a box centre falls on it). The depth comes from
 the depth image where it has enough valid pixels; closer than the D435i's minimum range it has none, and
-the size of a known feature gives it instead: the slots' 12.7 mm spacing (socket) or the plug body's
-width (plug). The normal is a plane found in a ring around the box (the wall plate), so it exists only
-beyond the minimum range.
+the size of a known feature gives it instead: the slots' 12.7 mm spacing (socket), or the plug's face
+followed by its colour, its size calibrated against the depth while both were seen (else the plug's box
+width). The normal is a plane found in a ring around the box (the wall plate), so it exists only beyond
+the minimum range.
 """
 
 import dataclasses
@@ -49,7 +50,8 @@ class TargetMeasurement:
     @property
     def found(self) -> bool:
         """Whether image processing found the target's own features (the slots, whole or cut, or a plug's
-        back face), not only a box: what a track can be kept by when the detector misses a frame."""
+        back face, in the depth image or by its colour), not only a box: what a track can be kept by when
+        the detector misses a frame, and what the stroke servos on."""
         return self.valid and (np.isfinite(self.roll) or self.cut or self.depth_source in ("face", "colour"))
 
 
@@ -219,11 +221,9 @@ def colour_extent(rgb: np.ndarray, colour, near, tolerance: float = 20.0):
     """(extent [u0, v0, u1, v1], side) of the largest connected piece of the pixels within ``tolerance``
     (8-bit levels, each channel) of ``colour`` inside ``near`` [px] grown by a third, opened by a 3 x 3
     square (a pixel of a near colour beside it does not join it): its outer edges [px], and '' or the
-    image's edge that cuts it,
-    'left' or 'right'. None where the
-    piece touches the window's edge (it runs on into a like colour), the image's top or bottom, or both its
-    sides. For a plug's face: its cable stub, its sides (shaded) and the plate around it differ in colour
-    or shade."""
+    image's edge that cuts it, 'left' or 'right'. None where the piece touches the window's edge (it runs
+    on into a like colour), the image's top or bottom, or both its sides. For a plug's face: its cable
+    stub, its sides (shaded) and the plate around it differ in colour or shade."""
     h, w = rgb.shape[:2]
     x0, y0, x1, y1 = _grow(near, 1 / 3, w, h)
     if x1 - x0 < 4 or y1 - y0 < 4:

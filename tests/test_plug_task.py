@@ -349,6 +349,42 @@ def test_a_plug_face_nearer_than_the_depth_s_range_is_followed_by_its_colour():
     assert at(0.10, (310.0, 246.0), plate_coloured, colour=(232, 222, 180)).depth_source != "colour"
 
 
+def test_the_tracker_keeps_a_plug_s_face_across_a_frame_where_it_is_not_found():
+    """Frames 0.1 s apart: the face in the depth image with YOLO's box; nearer than the depth's range, by
+    its colour; a frame where neither YOLO nor the colour finds it (nothing valid, the face kept); then,
+    still without YOLO, found again by its colour where it has moved."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.sensors import ImageDepth32F
+
+    from ckm_drake.images import rgb_to_image
+    from ckm_drake.yolo import Detection
+    from systems.target_tracker import TargetTracker
+    from systems.yolo_detector import DetectionResult
+
+    builder = DiagramBuilder()
+    tracker = builder.AddSystem(TargetTracker(INTR, "plug", 0.032, period=0.1, offset=0.0, min_range=0.11))
+    simulator = Simulator(builder.Build())
+    context = tracker.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    frames = [(0.12, 300.0, True, None), (0.108, 306.0, True, None), (0.105, 309.0, False, (120, 200, 90)),
+              (0.102, 312.0, False, None)]  # fmt: skip
+    seen = []
+    for k, (z, u, yolo, colour) in enumerate(frames):
+        rgb, depth, box = plug_frame(z, (u, 246.0), 0.11, *([colour] if colour else []))
+        image = ImageDepth32F(640, 480)
+        image.mutable_data[:, :, 0] = depth
+        tracker.GetInputPort("rgb_image").FixValue(context, rgb_to_image(rgb))
+        tracker.GetInputPort("depth_image").FixValue(context, image)
+        detections = (Detection(np.array(box), 0, "plug", 0.9),) if yolo else ()
+        tracker.GetInputPort("detections").FixValue(context, DetectionResult(detections, 0.1 * k))
+        simulator.AdvanceTo(0.1 * k + 0.05)
+        seen.append(tracker.GetOutputPort("target").Eval(context))
+    assert [m.depth_source for m in seen] == ["face", "colour", "", "colour"]
+    assert not seen[2].valid and seen[2].face is not None
+    assert np.linalg.norm(seen[3].pixel - [312.0, 246.0]) < 1.5
+    assert seen[3].depth == pytest.approx(0.102, rel=0.02)
+
+
 def test_detect_turns_left_to_find_a_target_hidden_at_the_image_s_left():
     """The socket 5 cm to the camera's left, where the held plug hides the image (x < 250 px): unseen, the
     detect phase turns the camera left until it appears, then aligns; seen nowhere, it fails as a lost
