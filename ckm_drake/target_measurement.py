@@ -144,23 +144,22 @@ def _dominant_plane(points: np.ndarray, threshold: float, tries: int, min_points
     ``threshold`` (RANSAC on at most 2,000 of them, then least squares on all its inliers), or None."""
     rng = np.random.default_rng(0)  # the same frame gives the same plane
     scored = points[rng.choice(len(points), min(len(points), 2000), replace=False)]
-    best, best_count = None, 0
-    for sample in rng.integers(0, len(scored), (tries, 3)):
-        a, b, c = scored[sample]
-        normal = np.cross(b - a, c - a)
-        if np.linalg.norm(normal) < 1e-12:
-            continue
-        normal /= np.linalg.norm(normal)
-        count = int((np.abs((scored - a) @ normal) < threshold).sum())
-        if count > best_count:
-            best, best_count = (a, normal), count
-    if best is None:
+    a, b, c = np.moveaxis(scored[rng.integers(0, len(scored), (tries, 3))], 1, 0)  # each (tries, 3)
+    normals = np.cross(b - a, c - a)
+    length = np.linalg.norm(normals, axis=1)
+    ok = length >= 1e-12
+    if not ok.any():
         return None
-    inliers = np.abs((points - best[0]) @ best[1]) < threshold
+    a, normals = a[ok], normals[ok] / length[ok, None]
+    counts = (np.abs(scored @ normals.T - np.sum(a * normals, axis=1)) < threshold).sum(axis=0)
+    k = int(np.argmax(counts))  # the first of the best, as a loop over the tries would keep
+    inliers = np.abs((points - a[k]) @ normals[k]) < threshold
     if inliers.sum() < min_points:
         return None
-    centre = points[inliers].mean(0)
-    normal = np.linalg.svd(points[inliers] - centre, full_matrices=False)[2][2]
+    chosen = points[inliers]
+    centre = chosen.mean(0)
+    offsets = chosen - centre
+    normal = np.linalg.eigh(offsets.T @ offsets)[1][:, 0]  # least squares: the scatter's least axis
     return (-normal if normal[2] > 0 else normal), centre, inliers
 
 
