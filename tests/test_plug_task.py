@@ -412,6 +412,13 @@ def test_detect_turns_left_to_find_a_target_hidden_at_the_image_s_left():
     assert t == pytest.approx(c.settle + c.search_angle / c.search_rate + c.lost_timeout, abs=2 / 30)
 
 
+def blind_late(state, m):
+    """The camera loses the target 0.8 s into the stroke (``run_phases``' ``alter``)."""
+    if state.phase is Phase.STROKE and m.time - state.since > 0.8:
+        return TargetMeasurement(time=m.time)
+    return m
+
+
 @pytest.mark.parametrize("scale", [0.85, 1.0, 1.2])
 def test_a_blind_stroke_ends_at_the_grasp_however_far_off_the_estimate_is_along_the_axis(scale):
     """Unplug's camera loses the plug's face 0.8 s into its stroke (below the depth's range) and goes on
@@ -419,15 +426,7 @@ def test_a_blind_stroke_ends_at_the_grasp_however_far_off_the_estimate_is_along_
     from the face's Z while it sees it, and the blind part ends with the jaws at the grasp point (the
     target ``target_offset`` ahead) within 1 mm. Going on at the servo's averaged speed instead overshot by
     6-9 mm here (its first second still catches up with the moving goal) and by 8 mm in a trial."""
-    from ckm_drake.target_measurement import TargetMeasurement
-
     c = config("unplug", stroke=0.07)
-
-    def blind_late(state, m):
-        if state.phase is Phase.STROKE and m.time - state.since > 0.8:
-            return TargetMeasurement(time=m.time)
-        return m
-
     _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
     assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.02)
     assert p_RG[2] == pytest.approx(c.target_offset, abs=1e-3) and np.hypot(*p_RG[:2]) < 1e-3
@@ -441,16 +440,8 @@ def test_the_press_goes_its_length_in_truth_however_far_off_the_estimate_is(scal
     the final pose within 1.5 mm: the lead over the tip that pushes is the plan's in truth. At the servo's
     averaged speed the camera ran on past the socket's face here (the average still held the catch-up), and
     a trial's press fell 25 % short (the estimate's Jacobian)."""
-    from ckm_drake.target_measurement import TargetMeasurement
-
     press = 0.05
     c = config("plugin", stroke=0.07 + press)
-
-    def blind_late(state, m):
-        if state.phase is Phase.STROKE and m.time - state.since > 0.8:
-            return TargetMeasurement(time=m.time)
-        return m
-
     _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
     assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.03)
     assert p_RG[2] == pytest.approx(c.target_offset - press, abs=1.5e-3)
