@@ -623,12 +623,14 @@ def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
 def test_plug_dry_run_against_the_emulator(tmp_path):
     """`ckm plug --hardware` on the emulator with a video that shows no socket: the robot is enabled for
     the trial, the valve (closed on the plug, plug-in) rides on every set-point frame, the trial ends as a
-    lost detection (or the detect phase's timeout), the robot is disabled and the JSON written."""
+    lost detection (or the detect phase's timeout), the robot is disabled and the JSON written. The start
+    is searched for from 0.13 m, where the default's search ends: from 0.30 m its pure-Python IK took 109 s
+    of the 120 s limit on a slow 2-core machine (2026-12-17)."""
     video = _video(tmp_path)
     r = subprocess.run(
         [sys.executable, "-m", "diagrams.cli", "plug", "--hardware", "--port", "emulator", "--camera",
          str(video), "--task", "plugin", "--trials", "1", "--out", str(tmp_path), "--json",
-         "--scenario-text", "{settle: 1.0, lost_timeout: 0.5, phase_timeout: 2.0}"],
+         "--scenario-text", "{settle: 1.0, lost_timeout: 0.5, phase_timeout: 2.0, start_distance: 0.13}"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
