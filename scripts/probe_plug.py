@@ -4,7 +4,7 @@ true depth of the plug's or socket's tracking point, the task's phase and approa
 The trial's own CSV logs only what the robot knows, plus insertion and grasp; this is what found the
 stroke's and the jams' causes.
 
-Run: .venv/bin/python scripts/probe_plug.py unplug 3 [--scenario YAML] [--out DIR]
+Run: .venv/bin/python scripts/probe_plug.py unplug 3 [--scenario YAML] [--out DIR] [--frames T ...]
 Writes DIR/probe_{task}_{seed}.csv (default DIR: out/probe) and prints the stroke's summary.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent.parent))
 from ckm_drake.images import image_to_rgb  # noqa: E402
 from diagrams.cli import DEFAULT_MODEL  # noqa: E402
-from diagrams.experiments.plug.experiment import X_TC, X_TG, load_model, run_trial  # noqa: E402
+from diagrams.experiments.plug.experiment import X_TC, X_TG, load_model, run_trial, target_offset  # noqa: E402
 from diagrams.experiments.plug.scenario import load_scenario  # noqa: E402
 from diagrams.experiments.plug.scene import X_PH  # noqa: E402
 
@@ -52,37 +52,32 @@ def main() -> None:
         "--frames", type=float, nargs="*", default=[], help="save the camera's image at these times [s]"
     )
     args = p.parse_args()
-    scenario = load_scenario(args.scenario)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        scenario = load_scenario(args.scenario)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as e:
+        p.error(str(e).splitlines()[0])  # exit 2, one line, before any work
     X_TG_, X_TC_ = X_TG(scenario), X_TC(scenario)
-    offset = scenario.socket.plug_body[2] / 2 * (-1 if args.task == "unplug" else 1)
+    offset = target_offset(scenario, args.task)
     rows = []
     frames = sorted(args.frames)
 
     def probe(diagram, context, scene) -> None:
-        plant = scene.plant
+        plant, station = scene.plant, diagram.GetSubsystemByName("station")
+        tracker = diagram.GetSubsystemByName("camera0.tracker")
         pc = plant.GetMyContextFromRoot(context)
-        X_WH = plant.EvalBodyPoseInWorld(pc, scene.plug) @ X_PH(scene.params)
-        if args.task == "plugin":
-            X_WH = scene.X_WR @ X_PH(scene.params)  # the grasp frame where the plug ends fully in
-        X_WT = (
-            diagram.GetSubsystemByName("station")
-            .GetOutputPort("robot.X_WT")
-            .Eval(diagram.GetSubsystemByName("station").GetMyContextFromRoot(context))
-        )
+        # unplug: the plug's grasp frame where it is; plug-in: where it ends fully in
+        X_WP = plant.EvalBodyPoseInWorld(pc, scene.plug) if args.task == "unplug" else scene.X_WR
+        X_WH = X_WP @ X_PH(scene.params)
+        X_WT = station.GetOutputPort("robot.X_WT").Eval(station.GetMyContextFromRoot(context))
         X_WG = plant.CalcRelativeTransform(pc, plant.world_frame(), plant.GetFrameByName("gripper"))
         X_HG, X_HG_est = X_WH.inverse() @ X_WG, X_WH.inverse() @ X_WT @ X_TG_
         X_WC = X_WG @ X_TG_.inverse() @ X_TC_
         target = X_WH.multiply([0.0, 0.0, offset]) if args.task == "unplug" else scene.X_WR.translation()
         state = diagram.GetOutputPort("task_state").Eval(context)
-        m = (
-            diagram.GetSubsystemByName("camera0.tracker")
-            .GetOutputPort("target")
-            .Eval(diagram.GetSubsystemByName("camera0.tracker").GetMyContextFromRoot(context))
-        )
+        m = tracker.GetOutputPort("target").Eval(tracker.GetMyContextFromRoot(context))
         if frames and context.get_time() >= frames[0] - 1e-9:
-            station = diagram.GetSubsystemByName("station")
             image = station.GetOutputPort("camera0.rgb_image").Eval(station.GetMyContextFromRoot(context))
             name = out / f"frame_{args.task}_{args.seed}_{frames.pop(0):.2f}.png"
             cv2.imwrite(str(name), cv2.cvtColor(image_to_rgb(image), cv2.COLOR_RGB2BGR))
