@@ -88,6 +88,12 @@ class Limits:
 
     def gradients(self, q) -> np.ndarray:
         """dc/dq for every constraint, shape (K, n), at one configuration q."""
+        if self.coords is Coordinates.BENDING:  # bends 2 l^2 u, the rest constant
+            q = np.asarray(q, float)
+            bend = np.zeros((self.params.num_modules, len(q)))
+            for i in range(len(bend)):
+                bend[i, 2 * i : 2 * i + 2] = 2 * self._lengths_sq[2 * i : 2 * i + 2] * q[2 * i : 2 * i + 2]
+            return np.concatenate([bend, self._A_u])
         local = to_local(self.params, q, self.coords, signed_kappa=True)
         C = coordinate_map(self.params, local, self.coords)  # (M, 3, k)
         M, k = C.shape[0], C.shape[-1]
@@ -107,6 +113,18 @@ class Limits:
             bend = (q * q * self._lengths_sq).reshape(-1, 2).sum(-1) - self._theta_max**2
             return np.concatenate([bend, self._A_u @ q + self._b_u])
         return self.values(to_local(self.params, q, self.coords, signed_kappa=True))
+
+    def along(self, q, dq):
+        """Coefficients (c0, c1, c2) with c(q + s dq) = c0 + s (c1 + s c2) for all s, in the bending
+        coordinates (None in the arc parameters, where c is not polynomial along a line)."""
+        if self.coords is not Coordinates.BENDING:
+            return None
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        w = self._lengths_sq
+        zeros = np.zeros(len(self._A_u))
+        c1 = np.concatenate([(2 * w * q * dq).reshape(-1, 2).sum(-1), self._A_u @ dq])
+        c2 = np.concatenate([(w * dq * dq).reshape(-1, 2).sum(-1), zeros])
+        return self.flat_values(q), c1, c2
 
     def is_feasible(self, q, tol: float = 1e-12) -> bool:
         return bool(np.all(self.flat_values(q) <= tol))

@@ -228,19 +228,28 @@ class ResolvedRates:
         """Largest s in [0, 1] with q + s dq inside the limits, up to the second-order excess of the
         limits already held (``active``), which :meth:`_restore` removes."""
 
-        def ok(x):
-            c = self.limits.flat_values(x)
-            if len(active):
-                c = c.copy()
-                c[list(active)] -= 1e-6
-            return bool(np.all(c <= 1e-12))
+        slack = np.zeros(len(self.limits.constraints))
+        slack[list(active)] = 1e-6
+        line = self.limits.along(q, dq)
+        if line is None:
 
-        if ok(q + dq):
+            def ok(s):
+                return bool(np.all(self.limits.flat_values(q + s * dq) - slack <= 1e-12))
+        else:
+            c0, c1, c2 = line
+            c0 = c0 - slack
+            rising = (c0 > 1e-12) | (c1 > 0) | (c2 > 0)  # the others stay below c0 <= 1e-12 for s >= 0
+            c0, c1, c2 = c0[rising], c1[rising], c2[rising]
+
+            def ok(s):  # the same values, from their polynomial along the step
+                return not len(c0) or (c0 + s * (c1 + s * c2)).max() <= 1e-12
+
+        if ok(1.0):
             return 1.0
         lo, hi = 0.0, 1.0
         for _ in range(iterations):
             mid = 0.5 * (lo + hi)
-            if ok(q + mid * dq):
+            if ok(mid):
                 lo = mid
             else:
                 hi = mid

@@ -73,6 +73,22 @@ def test_damping_bounds_rates_at_singularity(params):
     assert np.all(np.isfinite(q_dot)) and np.linalg.norm(q_dot) < 1e-6
 
 
+def test_bending_gradients_and_line_values_match_the_general_forms(params):
+    """The bending coordinates' fast paths: the gradients against central differences, and the limits'
+    polynomial along a line (used by every step's feasible fraction) against their values on it."""
+    lim = Limits(params, Coordinates.BENDING)
+    rng = np.random.default_rng(4)
+    from conftest import central_difference
+
+    for _ in range(5):
+        q, dq = rng.normal(size=6) * 3, rng.normal(size=6) * 2
+        np.testing.assert_allclose(lim.gradients(q), central_difference(lim.flat_values, q), atol=1e-7)
+        c0, c1, c2 = lim.along(q, dq)
+        for s in (0.0, 0.3, 1.0, 2.5):
+            np.testing.assert_allclose(c0 + s * (c1 + s * c2), lim.flat_values(q + s * dq), atol=1e-12)
+    assert Limits(params, Coordinates.ARC).along(PAPER_START_Q, PAPER_START_Q) is None
+
+
 def test_step_that_would_leave_limits_slides_along_them(params):
     rr = ResolvedRates(params, Coordinates.BENDING, ResolvedRateConfig(task=Task.POSITION))
     kmax = np.radians(45) / 0.17

@@ -25,7 +25,7 @@ from ckm_drake.plug_task import Phase, PlugTaskConfig
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
 from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, plug_parts
 from ckm_drake.yolo import YoloModel
-from diagrams import runner
+from diagrams import runner, solve_cache
 from diagrams.dataset import draw_look
 from diagrams.experiments.plug.report import format_table, plot_trial, scenario_summary, summarize
 from diagrams.experiments.plug.scenario import PlugScenario
@@ -74,8 +74,10 @@ def nominal_start(scenario: PlugScenario) -> tuple[np.ndarray, float]:
     """Bending coordinates with the jaws on the nominal socket's axis, square to the wall, as far in front of
     it as ``start_distance`` or, where the robot cannot reach that, the farthest centimetre short of it that
     it can (the camera, toed in, then sees the target near its image centre); returns (coordinates, that
-    distance). Solved once per robot, socket and distance."""
+    distance). Solved once per robot, socket and distance, and kept on disk (``diagrams.solve_cache``)."""
     key = repr((scenario.robot, scenario.socket_xyz, scenario.start_distance, scenario.camera.X_PC()))
+    if key not in _STARTS and (stored := solve_cache.load("plug-start", key)) is not None:
+        _STARTS[key] = (np.array(stored["q"]), float(stored["distance"]))
     if key not in _STARTS:
         X_WR = scenario.X_WR()
         z_R = X_WR.rotation().col(2)
@@ -87,6 +89,7 @@ def nominal_start(scenario: PlugScenario) -> tuple[np.ndarray, float]:
                     X_TE=X_TG(scenario).GetAsMatrix4(), tolerance=1e-4, restarts=8,
                 )  # fmt: skip
                 _STARTS[key] = (q, float(d))
+                solve_cache.store("plug-start", key, {"q": q.tolist(), "distance": float(d)})
                 break
             except UnreachableError as e:
                 error = e
