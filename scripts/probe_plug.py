@@ -14,6 +14,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from pydrake.math import RollPitchYaw
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 from ckm_drake.images import image_to_rgb  # noqa: E402
@@ -39,6 +40,10 @@ COLUMNS = [
     "found",
     "insertion_m",
     "grasp",
+    "plug_x",
+    "plug_y",
+    "plug_tilt_deg",
+    "pad_turn_deg",
 ]
 
 
@@ -82,11 +87,17 @@ def main() -> None:
             name = out / f"frame_{args.task}_{args.seed}_{frames.pop(0):.2f}.png"
             cv2.imwrite(str(name), cv2.cvtColor(image_to_rgb(image), cv2.COLOR_RGB2BGR))
         angle = np.degrees(X_HG.rotation().ToAngleAxis().angle())
+        # the plug where it is: in its pose fully in the socket (lateral, tilt), and turned in the pads
+        X_WPlug = plant.EvalBodyPoseInWorld(pc, scene.plug)
+        X_PlugH = X_PH(scene.params)
+        X_in = (scene.X_WR @ X_PlugH).inverse() @ X_WPlug @ X_PlugH
+        pad_turn = np.degrees(RollPitchYaw((X_WG.inverse() @ X_WPlug @ X_PlugH).rotation()).vector()[1])
         rows.append(
             [context.get_time(), int(state.phase), state.approach_ratio, *X_HG.translation(),
              *X_HG_est.translation(), angle, m.depth, X_WC.inverse().multiply(target)[2], m.depth_source,
              int(m.found), diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0],
-             diagram.GetOutputPort("truth.grasp").Eval(context)[0]]
+             diagram.GetOutputPort("truth.grasp").Eval(context)[0], *X_in.translation()[:2],
+             np.degrees(X_in.rotation().ToAngleAxis().angle()), pad_turn]
         )  # fmt: skip
 
     result, _ = run_trial(scenario, args.task, args.seed, load_model(DEFAULT_MODEL, scenario), out_dir=out,
