@@ -37,6 +37,12 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--scenario", default="")
     args = parser.parse_args()
+    from diagrams.experiments.plug.scenario import load_scenario
+
+    try:
+        load_scenario(args.scenario or None)
+    except (OSError, ValueError) as e:
+        parser.error(str(e).splitlines()[0])  # exit 2, one line, before any work
     with tempfile.TemporaryDirectory() as cache:
         start = time.perf_counter()
         cold = run(cache, args.scenario)
