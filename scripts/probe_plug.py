@@ -72,9 +72,10 @@ def main() -> None:
         plant, station = scene.plant, diagram.GetSubsystemByName("station")
         tracker = diagram.GetSubsystemByName("camera0.tracker")
         pc = plant.GetMyContextFromRoot(context)
+        X_WPlug, X_PlugH = plant.EvalBodyPoseInWorld(pc, scene.plug), X_PH(scene.params)
+        X_WH_in = scene.X_WR @ X_PlugH  # the plug's grasp frame where it ends fully in
         # unplug: the plug's grasp frame where it is; plug-in: where it ends fully in
-        X_WP = plant.EvalBodyPoseInWorld(pc, scene.plug) if args.task == "unplug" else scene.X_WR
-        X_WH = X_WP @ X_PH(scene.params)
+        X_WH = X_WPlug @ X_PlugH if args.task == "unplug" else X_WH_in
         X_WT = station.GetOutputPort("robot.X_WT").Eval(station.GetMyContextFromRoot(context))
         X_WG = plant.CalcRelativeTransform(pc, plant.world_frame(), plant.GetFrameByName("gripper"))
         X_HG, X_HG_est = X_WH.inverse() @ X_WG, X_WH.inverse() @ X_WT @ X_TG_
@@ -88,9 +89,7 @@ def main() -> None:
             cv2.imwrite(str(name), cv2.cvtColor(image_to_rgb(image), cv2.COLOR_RGB2BGR))
         angle = np.degrees(X_HG.rotation().ToAngleAxis().angle())
         # the plug where it is: in its pose fully in the socket (lateral, tilt), and turned in the pads
-        X_WPlug = plant.EvalBodyPoseInWorld(pc, scene.plug)
-        X_PlugH = X_PH(scene.params)
-        X_in = (scene.X_WR @ X_PlugH).inverse() @ X_WPlug @ X_PlugH
+        X_in = X_WH_in.inverse() @ X_WPlug @ X_PlugH
         pad_turn = np.degrees(RollPitchYaw((X_WG.inverse() @ X_WPlug @ X_PlugH).rotation()).vector()[1])
         rows.append(
             [context.get_time(), int(state.phase), state.approach_ratio, *X_HG.translation(),
