@@ -27,8 +27,16 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "q": q.tolist(), "distanc
 
 def run(cache: str, scenario: str) -> dict:
     env = dict(os.environ, CKM_DRAKE_CACHE=cache)
-    out = subprocess.run([sys.executable, "-c", CHILD, scenario], env=env, check=True, capture_output=True,
-                         text=True).stdout  # fmt: skip
+    command = [sys.executable, "-c", CHILD, scenario]
+    child = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        out, _ = child.communicate()
+    finally:  # a stop signal (raised here by the handlers) ends the child too: no process left behind
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    if child.returncode:
+        raise SystemExit(f"the start's process failed (exit {child.returncode})")
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -37,16 +45,21 @@ def main() -> None:
     parser.add_argument("--scenario", default="")
     args = parser.parse_args()
     from diagrams.experiments.plug.scenario import load_scenario
+    from diagrams.signals import Stopped, install_stop_handlers
 
     try:
         load_scenario(args.scenario or None)
     except (OSError, ValueError) as e:
         parser.error(str(e).splitlines()[0])  # exit 2, one line, before any work
-    with tempfile.TemporaryDirectory() as cache:
-        start = time.perf_counter()
-        cold = run(cache, args.scenario)
-        warm = run(cache, args.scenario)
-        total = time.perf_counter() - start
+    install_stop_handlers()
+    try:
+        with tempfile.TemporaryDirectory() as cache:
+            start = time.perf_counter()
+            cold = run(cache, args.scenario)
+            warm = run(cache, args.scenario)
+            total = time.perf_counter() - start
+    except Stopped as e:
+        raise SystemExit(f"stopped by {e}: nothing measured") from None
     same = cold["q"] == warm["q"] and cold["distance"] == warm["distance"]
     print(f"start at {cold['distance']:.3f} m from the socket")
     print(f"solved (no stored start): {cold['seconds']:.1f} s")
