@@ -167,8 +167,11 @@ def _cut_pair(bi: dict, bj: dict, clear: np.ndarray, cut_px: float, half_length:
             centres.append(blob["centre"])
             continue
         ends, room = _ends(blob, u, clear)
-        if max(room) < cut_px or min(room) >= cut_px:
-            return None  # hidden at both ends (nothing to measure from), or touching it only from the side
+        if max(room) < cut_px:
+            return None  # hidden at both ends: nothing to measure from
+        if min(room) >= cut_px:  # touching it only from the side: both ends seen, the slot is whole
+            centres.append(blob["centre"])
+            continue
         side = int(np.argmax(room))
         free_sides.append(side)
         half = half_length * spacing
@@ -177,4 +180,4 @@ def _cut_pair(bi: dict, bj: dict, clear: np.ndarray, cut_px: float, half_length:
         return None  # the tool hides both slots from the same side
     a, b = sorted(centres, key=lambda c: c[0])
     score = abs(np.log(bi["area"] / bj["area"]))
-    return SlotPair(np.asarray(a, float), np.asarray(b, float), axis=u, cut=True), score
+    return SlotPair(np.asarray(a, float), np.asarray(b, float), axis=u, cut=bool(free_sides)), score

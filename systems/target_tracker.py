@@ -2,7 +2,6 @@
 
 import dataclasses
 
-import cv2
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -12,8 +11,19 @@ from ckm_drake.images import image_to_rgb
 from ckm_drake.params import require_positive
 from ckm_drake.servo import CameraIntrinsics
 from ckm_drake.target_measurement import TargetMeasurement, measure_target
+from ckm_drake.tool_mask import distance_to, tool_silhouette
 from ckm_drake.yolo import Detection
 from systems.yolo_detector import DetectionResult
+
+
+@dataclasses.dataclass(frozen=True)
+class ToolView:
+    """The tool's silhouette the tracker paints over: the nominal one until a frame with depth refines it."""
+
+    mask: np.ndarray
+    clear: np.ndarray
+    """Each pixel's distance to ``mask`` [px]."""
+    refined: bool = False
 
 
 class TargetTracker(LeafSystem):
@@ -35,9 +45,11 @@ class TargetTracker(LeafSystem):
     TargetMeasurement, not valid when there is no detection.
 
     ``mask``: an optional (H, W) bool image of what the camera sees of the robot's own tool (the plug in the
-    jaws, which rides with the camera): painted over with the box's median colour before the slots are
-    searched for, so that a slot next to it does not merge with its dark silhouette; a slot it hides in
-    part is measured from its free end (``find_slots``). ``min_range``: the depth image's [m].
+    jaws, which rides with the camera) at its nominal grip: painted over with the box's median colour
+    before the slots are searched for, so that a slot next to it does not merge with its dark silhouette;
+    a slot it hides in part is measured from its free end (``find_slots``). The first frame with a
+    detection and a depth image makes it the tool as that frame sees it: what has no depth (nearer than
+    ``min_range``, the depth image's [m]) next to the nominal silhouette (``ckm_drake.tool_mask``).
 
     A target that YOLO misses for a frame (close up, cut by the image's edge or half hidden by the plug in
     the jaws) is still tracked by its own features (a socket's slots, a plug's back face in the depth
@@ -54,14 +66,15 @@ class TargetTracker(LeafSystem):
             raise ValueError(f"target = {target!r}; allowed: 'socket', 'plug'")
         self._intrinsics, self._target, self._plug_width = intrinsics, target, plug_width
         self._coast, self._min_range = coast, min_range
-        self._mask = None if mask is None else np.asarray(mask, bool)
-        self._clear = None  # distance to the mask [px]
-        if self._mask is not None:
-            self._clear = cv2.distanceTransform((~self._mask).astype(np.uint8), cv2.DIST_L2, 5)
+        self._nominal = None if mask is None else np.asarray(mask, bool)
         self._rgb = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._detections = self.DeclareAbstractInputPort("detections", AbstractValue.Make(DetectionResult()))
         self._state = self.DeclareAbstractState(AbstractValue.Make(TargetMeasurement()))
+        self._tool = None  # the tool's silhouette, with a mask only
+        if mask is not None:
+            tool = ToolView(self._nominal, distance_to(self._nominal))
+            self._tool = self.DeclareAbstractState(AbstractValue.Make(tool))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("target", self._state)
 
@@ -86,12 +99,18 @@ class TargetTracker(LeafSystem):
         if best is not None:
             rgb = image_to_rgb(self._rgb.Eval(context))
             depth = self._depth.Eval(context).data[:, :, 0] if self._depth.HasValue(context) else None
-            masked = self._mask is not None and self._mask.shape == rgb.shape[:2]
+            tool = None if self._tool is None else context.get_abstract_state(self._tool).get_value()
+            if tool is not None and not tool.refined and depth is not None:
+                seen = tool_silhouette(self._nominal, depth)
+                if seen is not None:
+                    tool = ToolView(seen, distance_to(seen), refined=True)
+                    state.get_mutable_abstract_state(self._tool).set_value(tool)
+            masked = tool is not None and tool.mask.shape == rgb.shape[:2]
             if masked:
                 x0, y0, x1, y1 = np.clip(best.box, 0, [rgb.shape[1], rgb.shape[0]] * 2).astype(int)
-                patch = rgb[y0:y1, x0:x1][~self._mask[y0:y1, x0:x1]]
+                patch = rgb[y0:y1, x0:x1][~tool.mask[y0:y1, x0:x1]]
                 if len(patch):
-                    rgb[self._mask] = np.median(patch, axis=0).astype(np.uint8)
+                    rgb[tool.mask] = np.median(patch, axis=0).astype(np.uint8)
             measurement = measure_target(
                 rgb,
                 depth,
@@ -100,7 +119,7 @@ class TargetTracker(LeafSystem):
                 result.image_time,
                 self._target,
                 self._plug_width,
-                clear=self._clear if masked else None,
+                clear=tool.clear if masked else None,
                 half_length=last.half_length,
                 min_range=self._min_range,
                 face=face,

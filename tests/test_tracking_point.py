@@ -121,3 +121,87 @@ def test_slots_cut_by_the_tool_are_measured_from_their_free_ends():
     assert find_slots(rgb, [40, 40, 160, 160]) is None  # without the tool's silhouette: two specks, no pair
     rgb, clear = _two_slots(tool_right=125)  # all hidden
     assert find_slots(rgb, [40, 40, 160, 160], clear=clear) is None
+
+
+def test_a_slot_touching_the_tool_only_from_the_side_is_whole():
+    """A speck of the tool's silhouette beside a whole slot's end (within 2.5 px of the blob, not of its
+    end): the slot is measured by its centroid, not refused."""
+    import cv2
+
+    rgb = np.full((200, 200, 3), 200, np.uint8)
+    for y in (70, 130):
+        rgb[y - 5 : y + 5, 80:120] = 20
+    tool = np.zeros((200, 200), bool)
+    tool[:64, :80] = True  # ends one row above the upper slot, left of its end
+    clear = cv2.distanceTransform((~tool).astype(np.uint8), cv2.DIST_L2, 5)
+    pair = find_slots(rgb, [40, 40, 160, 160], clear=clear)
+    assert pair is not None and not pair.cut
+    assert pair.point == pytest.approx([99.5, 99.5], abs=0.2)
+
+
+def _tool_scene(shift: int):
+    """A light face with two 40 x 10 px slots 60 px apart (x 110-150, rows 70 and 130, moved ``shift`` px
+    right), the tool dark at x < 82 where its nominal silhouette is x < 70; (image, depth [m]: 0 on the
+    tool, nearer than the depth's range)."""
+    rgb = np.full((480, 640, 3), 200, np.uint8)
+    for y in (70, 130):
+        rgb[y - 5 : y + 5, 110 + shift : 150 + shift] = 20
+    rgb[:, :82] = 30
+    depth = np.full((480, 640), 0.3, np.float32)
+    depth[:, :82] = 0.0
+    return rgb, depth
+
+
+def test_the_tool_seen_in_depth_is_its_silhouette():
+    from ckm_drake.tool_mask import tool_silhouette
+
+    nominal = np.zeros((480, 640), bool)
+    nominal[:, :70] = True
+    _, depth = _tool_scene(0)
+    depth[300:310, 300:310] = 0.0  # a hole far from the tool is not the tool
+    tool = tool_silhouette(nominal, depth, band_px=24.0, grow_px=2)
+    assert tool[:, :84].all() and not tool[:, 84:].any()
+    assert tool_silhouette(nominal, depth[:, :320]) is None  # not this image's
+    assert tool_silhouette(nominal, np.zeros_like(depth)) is None  # nothing in range around it
+
+
+def test_the_tracker_paints_over_the_tool_as_the_depth_image_shows_it():
+    """The tool reaches 12 px past its nominal silhouette. Frame 1: the slots whole; frame 2: 30 px left,
+    their left ends under the tool. With the depth image the tracker measures them from their free ends
+    with the half length frame 1 measured: the true midpoint. Without it the tool's unpainted strip joins
+    both slots, and no pair is found."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.sensors import ImageDepth32F
+
+    from ckm_drake.images import rgb_to_image
+    from ckm_drake.servo import CameraIntrinsics
+    from ckm_drake.yolo import Detection
+    from systems.target_tracker import TargetTracker
+    from systems.yolo_detector import DetectionResult
+
+    nominal = np.zeros((480, 640), bool)
+    nominal[:, :70] = True
+    found = {}
+    for with_depth in (True, False):
+        builder = DiagramBuilder()
+        tracker = builder.AddSystem(
+            TargetTracker(CameraIntrinsics(), "socket", 0.032, period=0.1, offset=0.0, mask=nominal)
+        )
+        simulator = Simulator(builder.Build())
+        context = tracker.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        box = Detection(np.array([60.0, 30.0, 200.0, 170.0]), 0, "socket", 0.9)
+        for k, shift in enumerate((0, -30)):
+            rgb, depth = _tool_scene(shift)
+            tracker.GetInputPort("rgb_image").FixValue(context, rgb_to_image(rgb))
+            if with_depth:
+                image = ImageDepth32F(640, 480)
+                image.mutable_data[:, :, 0] = depth
+                tracker.GetInputPort("depth_image").FixValue(context, image)
+            tracker.GetInputPort("detections").FixValue(context, DetectionResult((box,), 0.1 * k))
+            simulator.AdvanceTo(0.1 * k + 0.05)
+            found[with_depth, k] = tracker.GetOutputPort("target").Eval(context)
+    assert found[True, 0].found and found[True, 0].pixel == pytest.approx([129.5, 99.5], abs=0.2)
+    assert found[True, 1].found and found[True, 1].cut
+    assert found[True, 1].pixel == pytest.approx([99.5, 99.5], abs=0.5)
+    assert found[False, 0].found and not found[False, 1].found
