@@ -44,6 +44,7 @@ COLUMNS = [
     "plug_y",
     "plug_tilt_deg",
     "pad_turn_deg",
+    "limits",
 ]
 
 
@@ -87,6 +88,14 @@ def main() -> None:
             image = station.GetOutputPort("camera0.rgb_image").Eval(station.GetMyContextFromRoot(context))
             name = out / f"frame_{args.task}_{args.seed}_{frames.pop(0):.2f}.png"
             cv2.imwrite(str(name), cv2.cvtColor(image_to_rgb(image), cv2.COLOR_RGB2BGR))
+            print(f"{name.name}: tracker found {m.found} at {np.round(m.pixel, 1)} px, Z {m.depth:.4f}, "
+                  f"box {np.round(m.box, 1)}, measured at {m.time:.3f} s")  # fmt: skip
+        vk = diagram.GetSubsystemByName("control.velocity_kinematics")
+        q = vk.GetOutputPort("configuration").Eval(vk.GetMyContextFromRoot(context))
+        near = vk._rr.limits.flat_values(q) > -1e-4  # the limits the estimate is on (or within a hair of)
+        on = ";".join(
+            f"{c.module}:{c.name}" for c, hit in zip(vk._rr.limits.constraints, near, strict=True) if hit
+        )
         angle = np.degrees(X_HG.rotation().ToAngleAxis().angle())
         # the plug where it is: in its pose fully in the socket (lateral, tilt), and turned in the pads
         X_in = X_WH_in.inverse() @ X_WPlug @ X_PlugH
@@ -96,7 +105,7 @@ def main() -> None:
              *X_HG_est.translation(), angle, m.depth, X_WC.inverse().multiply(target)[2], m.depth_source,
              int(m.found), diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0],
              diagram.GetOutputPort("truth.grasp").Eval(context)[0], *X_in.translation()[:2],
-             np.degrees(X_in.rotation().ToAngleAxis().angle()), pad_turn]
+             np.degrees(X_in.rotation().ToAngleAxis().angle()), pad_turn, on]
         )  # fmt: skip
 
     result, _ = run_trial(scenario, args.task, args.seed, load_model(DEFAULT_MODEL, scenario), out_dir=out,
