@@ -45,6 +45,9 @@ COLUMNS = [
     "plug_tilt_deg",
     "pad_turn_deg",
     "limits",
+    "contact_axial_n",
+    "contact_lateral_n",
+    "hold_n",
 ]
 
 
@@ -96,6 +99,20 @@ def main() -> None:
         on = ";".join(
             f"{c.module}:{c.name}" for c, hit in zip(vk._rr.limits.constraints, near, strict=True) if hit
         )
+        # the slots' and face's contact force on the plug, in R (axial: out of the wall), and the hold's
+        F_W = np.zeros(3)
+        contacts = plant.get_contact_results_output_port().Eval(pc)
+        for k in range(contacts.num_point_pair_contacts()):
+            info = contacts.point_pair_contact_info(k)
+            sign = (info.bodyB_index() == scene.plug.index()) - (info.bodyA_index() == scene.plug.index())
+            F_W += sign * info.contact_force()
+        F_R = scene.X_WR.rotation().inverse() @ F_W
+        retention = scene.retention
+        rc = retention.GetMyContextFromRoot(context)
+        v_axis = plant.EvalBodySpatialVelocityInWorld(
+            pc, scene.plug
+        ).translational() @ scene.X_WR.rotation().col(2)
+        hold = -retention.GetOutputPort("damping").Eval(rc)[0] * v_axis
         angle = np.degrees(X_HG.rotation().ToAngleAxis().angle())
         # the plug where it is: in its pose fully in the socket (lateral, tilt), and turned in the pads
         X_in = X_WH_in.inverse() @ X_WPlug @ X_PlugH
@@ -105,7 +122,8 @@ def main() -> None:
              *X_HG_est.translation(), angle, m.depth, X_WC.inverse().multiply(target)[2], m.depth_source,
              int(m.found), diagram.GetOutputPort("truth.insertion_depth").Eval(context)[0],
              diagram.GetOutputPort("truth.grasp").Eval(context)[0], *X_in.translation()[:2],
-             np.degrees(X_in.rotation().ToAngleAxis().angle()), pad_turn, on]
+             np.degrees(X_in.rotation().ToAngleAxis().angle()), pad_turn, on,
+             F_R[2], np.hypot(F_R[0], F_R[1]), hold]
         )  # fmt: skip
 
     result, _ = run_trial(scenario, args.task, args.seed, load_model(DEFAULT_MODEL, scenario), out_dir=out,
