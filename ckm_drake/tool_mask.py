@@ -17,14 +17,14 @@ def distance_to(mask: np.ndarray) -> np.ndarray:
 
 
 def tool_silhouette(nominal: np.ndarray, depth: np.ndarray | None, band_px: float = 24.0,
-                    grow_px: int = 2) -> np.ndarray | None:  # fmt: skip
+                    grow_px: int = 2, clear: np.ndarray | None = None) -> np.ndarray | None:  # fmt: skip
     """The ``nominal`` silhouette (H x W bool) with the pixels that have no depth (0 in ``depth``, [m]) and
     are connected to it within ``band_px`` of it, grown by ``grow_px`` (the depth stream's coarser pixels);
     None when the depth cannot tell: another shape, or less than half of the band's outer edge (its last
-    3 px) in range (a wall too near, or nothing there)."""
+    3 px) in range (a wall too near, or nothing there). ``clear``: ``distance_to(nominal)``, if at hand."""
     if depth is None or depth.shape != nominal.shape or not nominal.any():
         return None
-    clear = distance_to(nominal)
+    clear = distance_to(nominal) if clear is None else clear
     band = (clear > 0) & (clear < band_px)
     unseen = band & ~(depth > 0)
     edge = band & (clear >= band_px - 3)

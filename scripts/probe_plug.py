@@ -95,9 +95,9 @@ def main() -> None:
                   f"box {np.round(m.box, 1)}, measured at {m.time:.3f} s")  # fmt: skip
         vk = diagram.GetSubsystemByName("control.velocity_kinematics")
         q = vk.GetOutputPort("configuration").Eval(vk.GetMyContextFromRoot(context))
-        near = vk._rr.limits.flat_values(q) > -1e-4  # the limits the estimate is on (or within a hair of)
+        near = vk.limits.flat_values(q) > -1e-4  # the limits the estimate is on (or within a hair of)
         on = ";".join(
-            f"{c.module}:{c.name}" for c, hit in zip(vk._rr.limits.constraints, near, strict=True) if hit
+            f"{c.module}:{c.name}" for c, hit in zip(vk.limits.constraints, near, strict=True) if hit
         )
         # the slots' and face's contact force on the plug, in R (axial: out of the wall), and the hold's
         F_W = np.zeros(3)

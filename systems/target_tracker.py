@@ -101,7 +101,7 @@ class TargetTracker(LeafSystem):
             depth = self._depth.Eval(context).data[:, :, 0] if self._depth.HasValue(context) else None
             tool = None if self._tool is None else context.get_abstract_state(self._tool).get_value()
             if tool is not None and not tool.refined and depth is not None:
-                seen = tool_silhouette(self._nominal, depth)
+                seen = tool_silhouette(self._nominal, depth, clear=tool.clear)  # the nominal's, until refined
                 if seen is not None:
                     tool = ToolView(seen, distance_to(seen), refined=True)
                     state.get_mutable_abstract_state(self._tool).set_value(tool)

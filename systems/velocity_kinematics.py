@@ -73,6 +73,11 @@ class VelocityKinematics(LeafSystem):
         self.DeclareStateOutputPort("configuration_rates", self._q_dot)
         self.DeclareStateOutputPort("saturated", self._saturated)
 
+    @property
+    def limits(self):
+        """The robot's limits (``ckm_drake.limits.Limits``) the steps keep to."""
+        return self._rr.limits
+
     def _update(self, context, state) -> None:
         q = context.get_discrete_state(self._q).get_value()
         secondary = None

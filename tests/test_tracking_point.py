@@ -6,6 +6,7 @@ import pytest
 from pydrake.math import RigidTransform
 
 from ckm_drake.socket_plug import SocketLook
+from ckm_drake.tool_mask import distance_to
 from ckm_drake.tracking_point import find_slots
 from diagrams.dataset import DatasetConfig, _look_at, boxes_from_labels, build_scene, render
 
@@ -96,7 +97,6 @@ def test_the_tracker_keeps_a_socket_by_its_slots_when_yolo_misses_it():
 def _two_slots(tool_right: int):
     """Two 40 x 10 px slots 60 px apart (centres (100, 70) and (100, 130)) on a light face, the tool's
     silhouette (x < tool_right) painted over as the tracker does; (image, distance to the tool)."""
-    import cv2
 
     rgb = np.full((200, 200, 3), 200, np.uint8)
     for y in (70, 130):
@@ -104,7 +104,7 @@ def _two_slots(tool_right: int):
     tool = np.zeros((200, 200), bool)
     tool[:, :tool_right] = True
     rgb[tool] = 200
-    return rgb, cv2.distanceTransform((~tool).astype(np.uint8), cv2.DIST_L2, 5)
+    return rgb, distance_to(tool)
 
 
 def test_slots_cut_by_the_tool_are_measured_from_their_free_ends():
@@ -126,14 +126,13 @@ def test_slots_cut_by_the_tool_are_measured_from_their_free_ends():
 def test_a_slot_touching_the_tool_only_from_the_side_is_whole():
     """A speck of the tool's silhouette beside a whole slot's end (within 2.5 px of the blob, not of its
     end): the slot is measured by its centroid, not refused."""
-    import cv2
 
     rgb = np.full((200, 200, 3), 200, np.uint8)
     for y in (70, 130):
         rgb[y - 5 : y + 5, 80:120] = 20
     tool = np.zeros((200, 200), bool)
     tool[:64, :80] = True  # ends one row above the upper slot, left of its end
-    clear = cv2.distanceTransform((~tool).astype(np.uint8), cv2.DIST_L2, 5)
+    clear = distance_to(tool)
     pair = find_slots(rgb, [40, 40, 160, 160], clear=clear)
     assert pair is not None and not pair.cut
     assert pair.point == pytest.approx([99.5, 99.5], abs=0.2)
