@@ -146,6 +146,17 @@ def _add_visual(plant, body, X_BG, shape, name, color) -> None:
     plant.RegisterVisualGeometry(body, X_BG, shape, name, color)
 
 
+def plant_config(time_step: float) -> MultibodyPlantConfig:
+    """The discrete plant's configuration (the robot's, and the plug's tests'): SAP, its near-rigid threshold
+    at 0.01 rather than the default 1.0. At 1.0 SAP caps a light body's contact stiffness at what the step
+    can take: the 35 g plug's blade corners sank 0.3-1 mm into the socket at 2 ms, as deep as its chamfers
+    and clearances, and caught where its boxes meet (probed: three of the plug-in jams). The threshold
+    touches contact only: a heart run (no contact) gives the same CSV to every digit."""
+    return MultibodyPlantConfig(
+        time_step=time_step, discrete_contact_approximation="sap", sap_near_rigid_threshold=0.01
+    )
+
+
 def add_ckm_plant(
     builder: DiagramBuilder, robot: RobotParams, params: PlantParams | None = None, before_finalize=None
 ) -> CkmPlant:
@@ -163,8 +174,7 @@ def add_ckm_plant(
     if not params.time_step > 0:
         raise ValueError(f"PlantParams.time_step = {params.time_step}; allowed: > 0")
     if params.mode == "tendon":
-        config = MultibodyPlantConfig(time_step=params.time_step, discrete_contact_approximation="sap")
-        plant, scene_graph = AddMultibodyPlant(config, builder)
+        plant, scene_graph = AddMultibodyPlant(plant_config(params.time_step), builder)
     else:
         scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
         plant = MultibodyPlant(0.0)

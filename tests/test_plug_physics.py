@@ -6,12 +6,12 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForce, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from ckm_drake.plant import CkmPlant
+from ckm_drake.plant import CkmPlant, plant_config
 from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, SocketParams
 from diagrams.experiments.plug.scene import X_PH, PlugScene
 from systems.pneumatic_gripper import GripperParams
@@ -28,9 +28,7 @@ class Rig:
     def __init__(self, push=0.0, retention=3.0, X_WG=None, gravity=True, torque=(0.0, 0.0, 0.0)):
         X_WG = X_WG or RigidTransform([0.2, 0.0, 0.5])
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlant(
-            MultibodyPlantConfig(time_step=2e-3, discrete_contact_approximation="sap"), builder
-        )
+        plant, scene_graph = AddMultibodyPlant(plant_config(2e-3), builder)  # the robot's plant's
         if not gravity:
             plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
         hand = plant.AddRigidBody("hand", SpatialInertia.SolidBoxWithMass(0.1, 0.02, 0.02, 0.02))

@@ -6,16 +6,13 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    ExternallyAppliedSpatialForce,
-    MultibodyPlantConfig,
-)
+from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForce, MultibodyPlantConfig
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
+from ckm_drake.plant import plant_config
 from ckm_drake.socket_plug import (
     BLADE_LENGTH,
     BLADE_THICKNESS,
@@ -27,13 +24,13 @@ from ckm_drake.socket_plug import (
 )
 
 
-def socket_and_plug(params: SocketParams, push: float = 0.0, time_step: float = 0.0):
+def socket_and_plug(params: SocketParams, push: float = 0.0, time_step: float = 0.0, lateral: float = 0.0,
+                    config: MultibodyPlantConfig | None = None):  # fmt: skip
     """The receptacle fixed at the world origin (frame R = W) and the plug as a free body, pushed along
-    -z (into the socket) by ``push`` [N], no gravity."""
+    -z (into the socket) by ``push`` [N] and along +y (the slots' long axis) by ``lateral`` [N], no gravity;
+    the plant as the robot's (``plant_config``) unless ``config`` is given."""
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder
-    )
+    plant, _ = AddMultibodyPlant(config or plant_config(time_step), builder)
     look = SocketLook()
     register_parts(plant, plant.world_body(), receptacle_parts(params, look), params)
     body = plant.AddRigidBody("plug", SpatialInertia.SolidBoxWithMass(params.plug_mass, *params.plug_body))
@@ -42,7 +39,7 @@ def socket_and_plug(params: SocketParams, push: float = 0.0, time_step: float = 
     plant.Finalize()
     force = ExternallyAppliedSpatialForce()
     force.body_index = body.index()
-    force.F_Bq_W = SpatialForce(np.zeros(3), [0, 0, -push])
+    force.F_Bq_W = SpatialForce(np.zeros(3), [0, lateral, -push])
     source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
     builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
     diagram = builder.Build()
@@ -85,15 +82,17 @@ def test_a_turned_plug_does_not_fit():
     assert penetrations(SocketParams(), X)
 
 
-def push_in(offset_x: float, seconds: float = 0.6, params: SocketParams | None = None) -> float:
-    """Starts the plug aligned but ``offset_x`` across the blades' thickness, its blade tips 3 mm out of
-    the face, pushes it with 2 N; returns how deep the blades went into the face [m]."""
+def push_in(offset_x: float, seconds: float = 0.6, params: SocketParams | None = None, offset_y: float = 0.0,
+            lateral: float = 0.0, time_step: float = 1e-3, config=None) -> float:  # fmt: skip
+    """Starts the plug aligned but ``offset_x`` across the blades' thickness (and ``offset_y`` along them),
+    its blade tips 3 mm out of the face, pushes it with 2 N (and ``lateral`` along +y); returns how deep
+    the blades went into the face [m]."""
     params = params or SocketParams()
-    diagram, plant, body = socket_and_plug(params, push=2.0, time_step=1e-3)
+    diagram, plant, body = socket_and_plug(params, 2.0, time_step, lateral, config)
     simulator = Simulator(diagram)
     plant_context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
     start = BLADE_LENGTH + 3e-3
-    plant.SetFreeBodyPose(plant_context, body, RigidTransform([offset_x, 0, start]))
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform([offset_x, offset_y, start]))
     simulator.AdvanceTo(seconds)
     z = plant.EvalBodyPoseInWorld(plant_context, body).translation()[2]
     return BLADE_LENGTH - z
@@ -105,12 +104,32 @@ def test_an_aligned_plug_pushed_along_the_axis_goes_in():
 
 def test_a_plug_off_by_more_than_the_slot_is_stopped_by_the_face():
     # 2.5 mm across: the blade tip lands on the face beside its slot (slot 2.2 mm wide).
-    assert push_in(BLADE_THICKNESS + 1.0e-3) < 1e-3  # (the point contact's compliance: about 0.5 mm)
+    assert push_in(BLADE_THICKNESS + 1.0e-3) < 0.2e-3  # (the contact's compliance: 0.08 mm)
 
 
 def test_rounded_blade_tips_find_a_slot_that_square_ones_miss():
-    """1.0 mm across the blades (0.35 mm of clearance): square tips stop on the face, the default rounded
-    ones (a 0.5 mm chamfer) ride into the slot."""
+    """0.7 mm across the blades, past the 0.35 mm clearance but within the default 0.5 mm chamfer's reach:
+    square tips stop on the face, the rounded ones ride into the slot. (On SAP's default near-rigid
+    threshold the tips sank deep enough that 1.0 mm, beyond the chamfer's reach, went in too.)"""
     square = SocketParams(blade_chamfer=0.0, blade_corner=0.0)
-    assert push_in(1.0e-3, params=square) < 1e-3
-    assert push_in(1.0e-3) > 0.9 * BLADE_LENGTH
+    assert push_in(0.7e-3, params=square) < 1e-3
+    assert push_in(0.7e-3) > 0.9 * BLADE_LENGTH
+
+
+@pytest.mark.parametrize("threshold", [None, 1.0])
+def test_a_blade_pressed_on_its_slot_s_end_slides_in_on_stiff_contact(threshold):
+    """The plug against the slots' ends (its clearance along them taken up) and pushed on along them with
+    0.5 N, at the robot's 2 ms step: with the robot's plant it slides in all the way (the walls' friction is
+    0.3 x 0.5 N against 2 N); with SAP's default near-rigid threshold the blade corners sink into the
+    face's sides and catch where the slot walls' boxes begin (probed: stopped 7.9 mm in, turned 17
+    degrees), as three plug-in trials did."""
+    config = None
+    if threshold is not None:
+        config = MultibodyPlantConfig(
+            time_step=2e-3, discrete_contact_approximation="sap", sap_near_rigid_threshold=threshold
+        )
+    depth = push_in(0.0, 1.0, offset_y=SocketParams().clearance, lateral=0.5, time_step=2e-3, config=config)
+    if threshold is None:
+        assert depth > 0.99 * BLADE_LENGTH
+    else:
+        assert depth < 0.6 * BLADE_LENGTH
