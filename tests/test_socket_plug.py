@@ -116,7 +116,7 @@ def test_rounded_blade_tips_find_a_slot_that_square_ones_miss():
     assert push_in(0.7e-3) > 0.9 * BLADE_LENGTH
 
 
-@pytest.mark.parametrize("threshold", [None, 1.0])
+@pytest.mark.parametrize("threshold", [None, 1.0], ids=["robot_plant", "sap_default"])
 def test_a_blade_pressed_on_its_slot_s_end_slides_in_on_stiff_contact(threshold):
     """The plug against the slots' ends (its clearance along them taken up) and pushed on along them with
     0.5 N, at the robot's 2 ms step: with the robot's plant it slides in all the way (the walls' friction is
