@@ -123,11 +123,9 @@ def test_a_blade_pressed_on_its_slot_s_end_slides_in_on_stiff_contact(threshold)
     0.3 x 0.5 N against 2 N); with SAP's default near-rigid threshold the blade corners sink into the
     face's sides and catch where the slot walls' boxes begin (probed: stopped 7.9 mm in, turned 17
     degrees), as three plug-in trials did."""
-    config = None
+    config = plant_config(2e-3)
     if threshold is not None:
-        config = MultibodyPlantConfig(
-            time_step=2e-3, discrete_contact_approximation="sap", sap_near_rigid_threshold=threshold
-        )
+        config.sap_near_rigid_threshold = threshold  # the robot's plant but for this
     depth = push_in(0.0, 1.0, offset_y=SocketParams().clearance, lateral=0.5, time_step=2e-3, config=config)
     if threshold is None:
         assert depth > 0.99 * BLADE_LENGTH

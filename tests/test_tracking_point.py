@@ -97,7 +97,6 @@ def test_the_tracker_keeps_a_socket_by_its_slots_when_yolo_misses_it():
 def _two_slots(tool_right: int):
     """Two 40 x 10 px slots 60 px apart (centres (100, 70) and (100, 130)) on a light face, the tool's
     silhouette (x < tool_right) painted over as the tracker does; (image, distance to the tool)."""
-
     rgb = np.full((200, 200, 3), 200, np.uint8)
     for y in (70, 130):
         rgb[y - 5 : y + 5, 80:120] = 20
@@ -126,7 +125,6 @@ def test_slots_cut_by_the_tool_are_measured_from_their_free_ends():
 def test_a_slot_touching_the_tool_only_from_the_side_is_whole():
     """A speck of the tool's silhouette beside a whole slot's end (within 2.5 px of the blob, not of its
     end): the slot is measured by its centroid, not refused."""
-
     rgb = np.full((200, 200, 3), 200, np.uint8)
     for y in (70, 130):
         rgb[y - 5 : y + 5, 80:120] = 20
