@@ -140,11 +140,12 @@ def draw_trial(scenario: PlugScenario, task: str, seed: int) -> Trial:
     return Trial(task, seed, X_WR, look, held, q)
 
 
-def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6) -> np.ndarray:
-    """Where the camera sees the plug held in the jaws at their nominal grip (it rides with the camera): the
-    projected hull of its body and blades, grown by ``margin_px``."""
+def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6, X_GH=None) -> np.ndarray:
+    """Where the camera sees the plug held in the jaws at their nominal grip (it rides with the camera), or
+    held off it by ``X_GH``: the projected hull of its body and blades, grown by ``margin_px``."""
     intr = cam.intrinsics()
-    X_CP = X_TC(scenario).inverse() @ X_TG(scenario) @ X_PH(scenario.socket).inverse()
+    X_GH = RigidTransform() if X_GH is None else X_GH
+    X_CP = X_TC(scenario).inverse() @ X_TG(scenario) @ X_GH @ X_PH(scenario.socket).inverse()
     corners = []
     for part in plug_parts(scenario.socket, SocketLook()):
         if not part.collide:
