@@ -5,7 +5,11 @@ The trial's own CSV logs only what the robot knows, plus insertion and grasp; th
 stroke's and the jams' causes.
 
 Run: .venv/bin/python scripts/probe_plug.py unplug 3 [--scenario YAML] [--out DIR] [--frames T ...]
-Writes DIR/probe_{task}_{seed}.csv (default DIR: out/probe) and prints the stroke's summary.
+    [--contacts]
+Writes DIR/probe_{task}_{seed}.csv (default DIR: out/probe) and prints the stroke's summary; with
+``--contacts`` also DIR/contacts_{task}_{seed}.txt: every 0.1 s from the stroke on, the plug's pose in the
+receptacle frame R and each of its contact pairs (the geometries, the point and normal in R, the depth, the
+force on the plug in R): what found the jams' corners.
 """
 
 import argparse
@@ -60,6 +64,7 @@ def main() -> None:
     p.add_argument(
         "--frames", type=float, nargs="*", default=[], help="save the camera's image at these times [s]"
     )
+    p.add_argument("--contacts", action="store_true", help="log the plug's contact pairs from the stroke on")
     args = p.parse_args()
     try:
         scenario = load_scenario(args.scenario)
@@ -71,6 +76,8 @@ def main() -> None:
     offset = target_offset(scenario, args.task)
     rows = []
     frames = sorted(args.frames)
+    contact_log = (out / f"contacts_{args.task}_{args.seed}.txt").open("w") if args.contacts else None
+    last_logged = [-np.inf]
 
     def probe(diagram, context, scene) -> None:
         plant, station = scene.plant, diagram.GetSubsystemByName("station")
@@ -100,12 +107,28 @@ def main() -> None:
             f"{c.module}:{c.name}" for c, hit in zip(vk.limits.constraints, near, strict=True) if hit
         )
         # the slots' and face's contact force on the plug, in R (axial: out of the wall), and the hold's
+        logging = (
+            contact_log is not None and int(state.phase) >= 3 and context.get_time() - last_logged[0] >= 0.1
+        )
+        if logging:
+            last_logged[0] = context.get_time()
+            X_RP = scene.X_WR.inverse() @ X_WPlug
+            contact_log.write(
+                f"t {context.get_time():.3f} phase {int(state.phase)} insertion "
+                f"{diagram.GetOutputPort('truth.insertion_depth').Eval(context)[0] * 1e3:.2f} mm, X_RP "
+                f"{np.round(X_RP.translation() * 1e3, 3)} mm, rpy "
+                f"{np.round(np.degrees(X_RP.rotation().ToRollPitchYaw().vector()), 2)} deg\n"
+            )
         F_W = np.zeros(3)
         contacts = plant.get_contact_results_output_port().Eval(pc)
         for k in range(contacts.num_point_pair_contacts()):
             info = contacts.point_pair_contact_info(k)
             sign = (info.bodyB_index() == scene.plug.index()) - (info.bodyA_index() == scene.plug.index())
             F_W += sign * info.contact_force()
+            if logging and sign:
+                log_pair(contact_log, plant, pc, info, sign, scene.X_WR)
+        if logging:
+            contact_log.flush()  # kept if the run is cut short
         F_R = scene.X_WR.rotation().inverse() @ F_W
         retention = scene.retention
         rc = retention.GetMyContextFromRoot(context)
@@ -128,6 +151,8 @@ def main() -> None:
 
     result, _ = run_trial(scenario, args.task, args.seed, load_model(DEFAULT_MODEL, scenario), out_dir=out,
                           tag=f"trial_{args.task}_{args.seed}", probe=probe)  # fmt: skip
+    if contact_log is not None:
+        contact_log.close()
     path = out / f"probe_{args.task}_{args.seed}.csv"
     with path.open("w") as f:
         f.write(",".join(COLUMNS) + "\n")
@@ -140,6 +165,19 @@ def main() -> None:
             print(f"  phase {phase} t {r[0]:6.2f}: jaws in H {np.round(np.array(r[3:6]) * 1e3, 2)} mm, "
                   f"estimate {np.round(np.array(r[6:9]) * 1e3, 2)} mm, ratio {r[2]:.3f}, "
                   f"Z {r[10]:.4f} (true {r[11]:.4f}, {r[12]})")  # fmt: skip
+
+
+def log_pair(f, plant, plant_context, info, sign: int, X_WR) -> None:
+    """One contact pair's line: the geometries, the point and normal in R, the depth, the force on the plug
+    in R (``sign``: +1 when the plug is body B, -1 when it is A)."""
+    inspector = plant.get_geometry_query_input_port().Eval(plant_context).inspector()
+    pair, R_RW = info.point_pair(), X_WR.rotation().inverse()
+    f.write(
+        f"   {inspector.GetName(pair.id_A)} | {inspector.GetName(pair.id_B)}: p_R "
+        f"{np.round(X_WR.inverse().multiply(info.contact_point()) * 1e3, 2)} mm, n "
+        f"{np.round(R_RW @ pair.nhat_BA_W, 3)}, depth {pair.depth * 1e3:.3f} mm, F on plug "
+        f"{np.round(sign * (R_RW @ info.contact_force()), 3)} N\n"
+    )
 
 
 if __name__ == "__main__":
