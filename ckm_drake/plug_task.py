@@ -165,6 +165,15 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     return np.concatenate([v, omega]), errors
 
 
+def camera_needed(config: PlugTaskConfig, state: TaskState, t: float) -> bool:
+    """Whether ``step`` may use a frame taken at ``t``: in detect and align, and in the stroke while it is
+    servoed (``standoff`` > ``blind_standoff``). Settling, blind, gripping and retreating, no frame is
+    used, so none need be taken (rendered, detected, tracked)."""
+    if state.phase is Phase.STROKE:
+        return config.standoff - config.stroke_speed * (t - state.since) > config.blind_standoff
+    return state.phase in (Phase.DETECT, Phase.ALIGN)
+
+
 def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasurement, X_WC: np.ndarray):
     """One servo period: returns (the new state, the camera twist [v; omega] in the camera frame)."""
     still = np.zeros(6)

@@ -15,9 +15,12 @@ class CameraSampler(LeafSystem):
         name: CameraSampler
         input_ports:
         - rgb_image
+        - enabled (optional)
         output_ports:
         - rgb_image
         - image_time
+
+    ``enabled``: while connected and 0, no image is taken (none rendered): the last one and its time are held.
 
     Written because ``RgbdSensorDiscrete.image_time_output_port()`` returns the body pose in drake 1.58.
     """
@@ -26,6 +29,7 @@ class CameraSampler(LeafSystem):
         super().__init__()
         require_positive("period", period, "s")
         self._input = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
+        self._enabled = self.DeclareVectorInputPort("enabled", 1)
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageRgba8U()))
         self._time = self.DeclareDiscreteState([-1.0])
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
@@ -33,5 +37,7 @@ class CameraSampler(LeafSystem):
         self.DeclareStateOutputPort("image_time", self._time)
 
     def _update(self, context, state) -> None:
+        if self._enabled.HasValue(context) and not self._enabled.Eval(context)[0]:
+            return
         state.get_mutable_abstract_state(self._image).set_value(self._input.Eval(context))
         state.get_mutable_discrete_state(self._time).SetFromVector([context.get_time()])

@@ -17,6 +17,8 @@ class CameraSource(LeafSystem):
     .. pydrake_system::
 
         name: CameraSource
+        input_ports:
+        - enabled (optional)
         output_ports:
         - rgb_image
         - image_time
@@ -26,6 +28,7 @@ class CameraSource(LeafSystem):
     the monotonic time at which the diagram's clock read zero (taken at the first update, so run the
     diagram at real-time rate 1.0). ``status``: 1 while frames keep coming, 0 when none is new for
     ``max_age`` [s] (a dropped stream: the diagram keeps running and the detectors see stale images).
+    ``enabled``: while connected and 0, no new frame is taken (the driver streams on; the detectors rest).
     """
 
     def __init__(self, driver, *, period: float = 1 / 30, max_age: float = 0.5):
@@ -38,6 +41,7 @@ class CameraSource(LeafSystem):
         self._status = self.DeclareDiscreteState([0.0])
         self._clock_zero = self.DeclareDiscreteState([np.nan])
         self._sequence = self.DeclareDiscreteState([0.0])
+        self._enabled = self.DeclareVectorInputPort("enabled", 1)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("rgb_image", self._image)
         self.DeclareStateOutputPort("image_time", self._stamp)
@@ -52,7 +56,8 @@ class CameraSource(LeafSystem):
         frame = self._driver.latest()
         last_seq = context.get_discrete_state(self._sequence).get_value()[0]
         fresh = frame is not None and now - frame.stamp <= self._max_age
-        if frame is not None and frame.sequence != last_seq:
+        take = not self._enabled.HasValue(context) or self._enabled.Eval(context)[0]
+        if take and frame is not None and frame.sequence != last_seq:
             state.get_mutable_abstract_state(self._image).set_value(rgb_to_image(frame.rgb))
             state.get_mutable_discrete_state(self._stamp).SetFromVector([frame.stamp - zero])
             state.get_mutable_discrete_state(self._sequence).SetFromVector([frame.sequence])

@@ -17,6 +17,7 @@ class D435iDepth(LeafSystem):
         name: D435iDepth
         input_ports:
         - depth_image
+        - enabled (optional)
         output_ports:
         - depth_image
         - image_time
@@ -25,7 +26,8 @@ class D435iDepth(LeafSystem):
     (closer than ``min_range``, farther than ``max_range``, or nothing there), else Z with a stereo
     camera's noise, sigma(Z) = Z^2 * ``subpixel`` / (``fx`` * ``baseline``) (0.65 mm at 0.5 m for the
     defaults), quantised to ``step`` (the D435i's z16 unit, 1 mm). The noise is drawn from (``seed``,
-    frame time), so a run is reproducible.
+    frame time), so a run is reproducible. ``enabled``: while connected and 0, no image is taken (none
+    rendered): the last one and its time are held.
     """
 
     def __init__(
@@ -51,6 +53,7 @@ class D435iDepth(LeafSystem):
         self._range = (min_range, max_range)
         self._step, self._seed = step, seed
         self._input = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
+        self._enabled = self.DeclareVectorInputPort("enabled", 1)
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageDepth32F()))
         self._time = self.DeclareDiscreteState([-1.0])
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
@@ -69,6 +72,8 @@ class D435iDepth(LeafSystem):
         return np.where(valid, noisy, 0.0).astype(np.float32)
 
     def _update(self, context, state) -> None:
+        if self._enabled.HasValue(context) and not self._enabled.Eval(context)[0]:
+            return
         rendered = self._input.Eval(context)
         out = ImageDepth32F(rendered.width(), rendered.height())
         out.mutable_data[:, :, 0] = self.sensor_depth(rendered.data[:, :, 0], context.get_time())

@@ -6,7 +6,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from ckm_drake.params import require_positive
-from ckm_drake.plug_task import PlugTaskConfig, TaskState, initial_state, step
+from ckm_drake.plug_task import PlugTaskConfig, TaskState, camera_needed, initial_state, step
 from ckm_drake.target_measurement import TargetMeasurement
 
 
@@ -25,12 +25,14 @@ class PlugTaskSequencer(LeafSystem):
         - phase
         - feature_error
         - task_state
+        - camera_enabled
 
     ``target``: the TargetTracker's measurement. ``X_WT``: the tip pose the robot estimates (from its
     sliders). ``V_C``: the camera's twist [v; omega] in the camera frame [m/s, rad/s]. ``valve``: 1 closes
     the gripper. ``phase``: the Phase number. ``feature_error``: [du, dv px, dZ m, axis angle, roll rad]
     in the align phase (NaN before). ``task_state``: the whole TaskState (phase, its start, the reason of
-    a failure).
+    a failure). ``camera_enabled``: 1 while a frame taken now may be used (``plug_task.camera_needed``),
+    else 0: the camera's samplers and so the detector and the tracker rest.
     """
 
     def __init__(self, config: PlugTaskConfig, X_TC: RigidTransform, period: float, offset: float = 3e-4):
@@ -51,6 +53,12 @@ class PlugTaskSequencer(LeafSystem):
             "feature_error", 5, lambda c, o: o.SetFromVector(self.task_state(c).error)
         )
         self.DeclareStateOutputPort("task_state", self._state)
+        self.DeclareVectorOutputPort(
+            "camera_enabled",
+            1,
+            lambda c, o: o.SetFromVector([float(camera_needed(config, self.task_state(c), c.get_time()))]),
+            prerequisites_of_calc={self.time_ticket(), self.abstract_state_ticket(self._state)},
+        )
 
     def task_state(self, context) -> TaskState:
         return context.get_abstract_state(self._state).get_value()

@@ -55,7 +55,8 @@ class TargetTracker(LeafSystem):
     the jaws) is still tracked by its own features (a socket's slots, a plug's back face in the depth
     image or, nearer than its range, by the face's colour), searched for inside the last frame's box grown
     by a third, for as long as they are found in frames no more than ``coast`` seconds apart. A plug's
-    face (``TargetMeasurement.face``) missed for a frame is kept that long and looked for again.
+    face (``TargetMeasurement.face``) missed for a frame is kept that long and looked for again. Detections of
+    the image last measured (the camera rests) are not measured again.
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,
@@ -85,8 +86,10 @@ class TargetTracker(LeafSystem):
             key=lambda d: d.score,
             default=None,
         )
-        measurement = TargetMeasurement(time=result.image_time)
         last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
+        if result.image_time == last.time:
+            return  # no new detections (the camera rests): the last measurement stands
+        measurement = TargetMeasurement(time=result.image_time)
         face = last.face if last.face and result.image_time - last.face.time <= self._coast else None
         coasting = (
             best is None and (last.found or face is not None) and result.image_time - last.time <= self._coast

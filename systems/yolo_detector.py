@@ -74,6 +74,7 @@ class YoloDetector(LeafSystem):
     (deterministic, for simulation); ``mode="thread"`` hands the newest image to a worker thread and
     publishes its newest finished result, so a slow network never stalls the diagram on the hardware clock.
     ``offset`` [s] after the camera's frame instants, the update sees that frame (at 0, the one before).
+    An image whose ``image_time`` is that of the last result is not detected again.
     """
 
     def __init__(
@@ -107,8 +108,9 @@ class YoloDetector(LeafSystem):
     def _update(self, context, state) -> None:
         image = self._image.Eval(context)
         stamp = float(self._time.Eval(context)[0]) if self._time.HasValue(context) else context.get_time()
-        if image.width() == 0:
-            return
+        last: DetectionResult = context.get_abstract_state(self._state).get_value()
+        if image.width() == 0 or (self._time.HasValue(context) and stamp == last.image_time):
+            return  # no image yet, or none new (the camera rests): the last result stands
         rgb = image_to_rgb(image)
         if self._worker is None:
             result = DetectionResult(tuple(self._model.detect(rgb)), stamp)

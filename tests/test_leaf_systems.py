@@ -198,3 +198,12 @@ def test_camera_sampler_holds_the_frame_and_its_time_without_feedthrough():
     simulator.AdvanceTo(0.31)
     assert (sampler.GetOutputPort("rgb_image").Eval(ctx).data == 9).all()
     assert feedthrough(sampler) == set()
+    sampler.GetInputPort("enabled").FixValue(ctx, [0.0])  # resting: nothing taken, the last frame held
+    sampler.GetInputPort("rgb_image").FixValue(ctx, image)
+    simulator.AdvanceTo(0.61)
+    assert sampler.GetOutputPort("image_time").Eval(ctx)[0] == pytest.approx(0.3)
+    assert (sampler.GetOutputPort("rgb_image").Eval(ctx).data == 9).all()
+    sampler.GetInputPort("enabled").FixValue(ctx, [1.0])
+    simulator.AdvanceTo(0.71)
+    assert sampler.GetOutputPort("image_time").Eval(ctx)[0] == pytest.approx(0.7)
+    assert (sampler.GetOutputPort("rgb_image").Eval(ctx).data == 7).all()

@@ -370,3 +370,51 @@ def test_the_depth_stream_is_aligned_with_the_colour_stream():
     assert np.median(z[row][has_depth]) == pytest.approx(face, abs=2e-3)
     # The left edge at x = 0: the principal point's column.
     assert abs(np.argmax(has_depth) - config.intrinsics().cx) <= 1
+
+
+def test_the_station_s_camera_takes_no_image_of_either_stream_while_not_enabled():
+    from ckm_drake.params import RobotParams
+    from ckm_drake.plant import PlantParams
+    from diagrams.stations.sim import make_sim_station
+
+    config = SimCameraConfig(parent_frame="camera", fps=10, depth=True)
+    station, _ = make_sim_station(RobotParams(), PlantParams(mode="kinematic"), camera=config)
+    simulator = Simulator(station)
+    ctx = simulator.get_mutable_context()
+    station.GetInputPort("robot.bending_command").FixValue(ctx, np.zeros(6))
+    depth = station.GetSubsystemByName("camera0.depth")
+
+    def taken():
+        colour = station.GetOutputPort("camera0.image_time").Eval(ctx)[0]
+        return colour, depth.GetOutputPort("image_time").Eval(depth.GetMyContextFromRoot(ctx))[0]
+
+    station.GetInputPort("camera0.enabled").FixValue(ctx, [0.0])
+    simulator.AdvanceTo(0.25)
+    assert taken() == (-1.0, -1.0)  # nothing taken yet
+    assert station.GetOutputPort("camera0.depth_image").Eval(ctx).width() == 0
+    station.GetInputPort("camera0.enabled").FixValue(ctx, [1.0])
+    simulator.AdvanceTo(0.35)
+    assert taken() == pytest.approx((0.3, 0.3))
+    assert station.GetOutputPort("camera0.depth_image").Eval(ctx).width() == config.width
+    station.GetInputPort("camera0.enabled").FixValue(ctx, [0.0])
+    simulator.AdvanceTo(0.65)
+    assert taken() == pytest.approx((0.3, 0.3))  # the last images held
+
+
+def test_the_yolo_detector_does_not_detect_an_image_it_has_detected(known_onnx):
+    model = YoloModel(known_onnx, ["socket", "plug"], input_size=320, score_threshold=0.5)
+    stamps = []
+    detect = model.detect
+    model.detect = lambda rgb: stamps.append(ctx.get_time()) or detect(rgb)
+    det = YoloDetector(model, "plug", period=0.05)
+    ctx = det.CreateDefaultContext()
+    det.GetInputPort("rgb_image").FixValue(ctx, rgb_to_image(np.full((480, 640, 3), 128, np.uint8)))
+    det.GetInputPort("image_time").FixValue(ctx, [0.5])
+    sim = Simulator(det, ctx)
+    sim.AdvanceTo(0.33)  # seven updates, one image
+    assert stamps == [0.0]
+    assert det.GetOutputPort("detections").Eval(ctx).image_time == 0.5
+    det.GetInputPort("image_time").FixValue(ctx, [0.6])  # a new image
+    sim.AdvanceTo(0.43)
+    assert stamps == pytest.approx([0.0, 0.35])
+    assert det.GetOutputPort("features").Eval(ctx).time == 0.6

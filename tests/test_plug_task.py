@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from ckm_drake.plug_task import Phase, PlugTaskConfig, align_twist, desired_features, initial_state, step
+from ckm_drake.plug_task import (
+    Phase,
+    PlugTaskConfig,
+    align_twist,
+    camera_needed,
+    desired_features,
+    initial_state,
+    step,
+)
 from ckm_drake.servo import CameraIntrinsics
 from ckm_drake.target_measurement import TargetMeasurement, box_depth, plane_depth, wall_normal, wall_plane
 
@@ -445,3 +453,29 @@ def test_the_press_goes_its_length_in_truth_however_far_off_the_estimate_is(scal
     _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
     assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.03)
     assert p_RG[2] == pytest.approx(c.target_offset - press, abs=1.5e-3)
+
+
+@pytest.mark.parametrize("task", ["unplug", "plugin"])
+def test_frames_taken_only_when_the_task_can_use_them_change_nothing(task):
+    """``camera_needed`` rests the camera (no frame rendered, detected or tracked; the tracker holds its last
+    measurement) while no phase would use a frame: every phase starts at the same instant and the grip
+    begins at the same pose, to the last bit, as with a frame every period, and most frames are saved."""
+    c = config(task, stroke=0.07 if task == "unplug" else 0.076)
+    everything = run_phases(c, lambda t: True)
+    taken, held = [], [TargetMeasurement()]
+
+    def camera(state, m):
+        if not camera_needed(c, state, m.time):
+            return held[0]
+        taken.append(m.time)
+        held[0] = m
+        return m
+
+    rested = run_phases(c, lambda t: True, alter=camera)
+    assert rested[0] == everything[0] and rested[1].phase is everything[1].phase is Phase.DONE
+    assert np.array_equal(rested[2], everything[2])
+    times = dict(everything[0])
+    assert min(taken) >= times[Phase.DETECT] and max(taken) < times[Phase.GRIP]  # not settling, nor after
+    blind = c.stroke - c.standoff + c.blind_standoff  # the stroke's blind part [m]
+    assert times[Phase.GRIP] - max(taken) == pytest.approx(blind / c.stroke_speed, abs=2 / 30)
+    assert len(taken) < 0.5 * 40 * 30

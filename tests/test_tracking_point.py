@@ -56,7 +56,8 @@ def test_no_slots_in_a_plain_patch():
 
 def test_the_tracker_keeps_a_socket_by_its_slots_when_yolo_misses_it():
     """Frame 1: YOLO's box and the slots. Frame 2: no box, the slots 6 px to the right: still tracked, the
-    box moved with them. Frame 3: no box, no slots: lost."""
+    box moved with them. Frame 3: no box, no slots: lost. Then the camera rests: the same detections again
+    measure nothing new; a new frame's do."""
     import cv2
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
@@ -92,6 +93,16 @@ def test_the_tracker_keeps_a_socket_by_its_slots_when_yolo_misses_it():
     assert found[1].pixel - found[0].pixel == pytest.approx([6.0, 0.0], abs=0.05)
     assert found[1].box - found[0].box == pytest.approx([6.0, 0.0, 6.0, 0.0], abs=0.05)
     assert found[1].depth == pytest.approx(615.0 * 0.0127 / 60.0, rel=0.02)  # from the slots' spacing
+    # The camera resting: the detections of the last measured image, with another image, change nothing.
+    tracker.GetInputPort("rgb_image").FixValue(context, rgb_to_image(face(-6)))
+    tracker.GetInputPort("detections").FixValue(context, DetectionResult((box,), 0.2))
+    simulator.AdvanceTo(0.35)
+    rested = tracker.GetOutputPort("target").Eval(context)
+    assert not rested.valid and rested.time == 0.2  # the last measurement, not one of the new image
+    tracker.GetInputPort("detections").FixValue(context, DetectionResult((box,), 0.3))
+    simulator.AdvanceTo(0.45)
+    moved = tracker.GetOutputPort("target").Eval(context).pixel - found[0].pixel
+    assert moved == pytest.approx([-6.0, 0.0], abs=0.05)
 
 
 def _two_slots(tool_right: int):

@@ -4,7 +4,8 @@ Ports (the same as ``diagrams/stations/sim.py``'s; a test compares them): input 
 (9 set-points [m]) and ``gripper.valve`` (1: the air valve on, the jaws close; on the set-point frame);
 outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
 (6 [1/m], from the sliders by the inverse cable map), ``robot.X_WT`` (its tip pose), and
-``camera0.rgb_image`` / ``camera0.image_time``. Hardware-only health signals are exported under
+``camera0.rgb_image`` / ``camera0.image_time``, and the optional input ``camera0.enabled`` (0: no new frame
+is taken). Hardware-only health signals are exported under
 ``hardware.*`` (``hardware.link_ok``, ``hardware.faults``), as the simulation's ground truth is under
 ``truth.*``.
 Run it with ``Simulator.set_target_realtime_rate(1.0)``: the diagram's clock is the wall clock.
@@ -40,6 +41,7 @@ def make_hardware_station(
     builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
     builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
     cam = builder.AddNamedSystem("camera0.source", CameraSource(camera, period=camera_period))
+    builder.ExportInput(cam.GetInputPort("enabled"), "camera0.enabled")
     builder.ExportOutput(cam.GetOutputPort("rgb_image"), "camera0.rgb_image")
     builder.ExportOutput(cam.GetOutputPort("image_time"), "camera0.image_time")
     builder.ExportOutput(source.GetOutputPort("link_ok"), "hardware.link_ok")

@@ -8,7 +8,8 @@ The station exports what the hardware can measure, under the hardware station's 
 - outputs ``robot.slider_status`` (9 [m]: the slider joints' positions), ``robot.estimated_bending``
   (6 [1/m]) and ``robot.X_WT`` (tip pose), both from the sliders by the same ``SliderStateEstimator`` as on
   the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time`` (and
-  ``camera0.depth_image`` when the camera has depth).
+  ``camera0.depth_image`` when the camera has depth), and the optional input ``camera0.enabled`` (0: no
+  image is taken, none rendered; the last is held; not on a windowed camera, which has no sampler).
 
 The plant's truth is exported only under ``truth.*`` (``truth.plant_state``, ``truth.X_WT``,
 ``truth.bending``, and what the experiment's scene adds, such as ``truth.p_WS``): for metrics and for the
@@ -91,6 +92,13 @@ def add_sim_station(
         builder.ExportOutput(stamp, "camera0.image_time")
         if depth:
             builder.ExportOutput(depth[0], "camera0.depth_image")
+        samplers = [name for name in ("camera0.sampler", "camera0.depth") if builder.HasSubsystemNamed(name)]
+        for k, name in enumerate(samplers):  # one input gates both streams: no image taken while it is 0
+            port = builder.GetMutableSubsystemByName(name).GetInputPort("enabled")
+            if k == 0:
+                builder.ExportInput(port, "camera0.enabled")
+            else:
+                builder.ConnectInput("camera0.enabled", port)
     if meshcat is not None:
         params = MeshcatVisualizerParams(role=Role.kIllustration)
         if meshcat_publish_period:
