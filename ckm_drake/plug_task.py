@@ -72,6 +72,12 @@ class PlugTaskConfig:
     """The blind part of the stroke goes on at the servo's velocity averaged over about this many frames
     (an exponential average): it keeps the lateral correction the camera found necessary, which the
     socket's axis in the slider estimate drops (the estimate's Jacobian is off by the sag's few per cent)."""
+    press_speed: float = 0.0
+    """The stroke's speed past the plan's full insertion (its first ``standoff``: plug-in's press) [m/s];
+    0: ``stroke_speed``. The blind press goes this many times as fast as the stroke, its lateral
+    correction too (the camera found it per unit of travel)."""
+    retreat_speed: float = 0.0
+    """Speed of the retreat [m/s]; 0: twice ``stroke_speed``."""
     line_gain: float = 3.0
     """Gain pulling the stroke and the retreat back onto their straight line [1/s]."""
     search_after: float = 0.5
@@ -165,12 +171,22 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     return np.concatenate([v, omega]), errors
 
 
+def stroke_standoff(config: PlugTaskConfig, elapsed: float) -> float:
+    """How far before its final pose the stroke's plan has the gripper ``elapsed`` s into the stroke [m]:
+    from ``standoff`` at ``stroke_speed`` to 0 (fully in), then at ``press_speed`` (negative: the press)."""
+    press = config.press_speed or config.stroke_speed
+    past = elapsed - config.standoff / config.stroke_speed
+    if press == config.stroke_speed or past <= 0:
+        return config.standoff - config.stroke_speed * elapsed
+    return -press * past
+
+
 def camera_needed(config: PlugTaskConfig, state: TaskState, t: float) -> bool:
     """Whether ``step`` may use a frame taken at ``t``: in detect and align, and in the stroke while it is
     servoed (``standoff`` > ``blind_standoff``). Settling, blind, gripping and retreating, no frame is
     used, so none need be taken (rendered, detected, tracked)."""
     if state.phase is Phase.STROKE:
-        return config.standoff - config.stroke_speed * (t - state.since) > config.blind_standoff
+        return stroke_standoff(config, t - state.since) > config.blind_standoff
     return state.phase in (Phase.DETECT, Phase.ALIGN)
 
 
@@ -235,7 +251,7 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
         return state, twist
     axis_W = -np.array(state.normal_W)  # into the wall
     if state.phase is Phase.STROKE:
-        standoff = config.standoff - config.stroke_speed * elapsed
+        standoff = stroke_standoff(config, elapsed)
         if standoff <= config.standoff - config.stroke:
             return go(Phase.GRIP, valve=1.0 - state.valve), still
         if fresh and m.found and standoff > config.blind_standoff:  # its features seen: servo on them
@@ -262,13 +278,21 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
             # ... along the axis at the speed that is the plan's in truth (the press too: its length is
             # the lead over the tip that pushes, measured in truth)
             v_W = v_W + (config.stroke_speed / state.approach_ratio - v_W @ axis_W) * axis_W
+        press = config.press_speed or config.stroke_speed
+        pressing_since = state.since + config.standoff / config.stroke_speed
+        if press != config.stroke_speed and t > pressing_since:  # the press, at its own speed
+            if state.line_since < pressing_since:  # the line goes on from where its plan is at the switch
+                X0 = np.asarray(state.X_WC0, float).reshape(4, 4).copy()
+                X0[:3, 3] += v_W * (pressing_since - state.line_since)
+                state = dataclasses.replace(state, X_WC0=tuple(X0.ravel()), line_since=pressing_since)
+            v_W = v_W * (press / config.stroke_speed)
         return state, line_twist(config, state, X_WC, v_W, t - state.line_since)
     if state.phase is Phase.GRIP:
         if elapsed < config.grip_wait:
             return state, still
         return go(Phase.RETREAT, X_WC0=tuple(X_WC.ravel()), line_since=t), still
     # RETREAT
-    speed = 2 * config.stroke_speed
+    speed = config.retreat_speed or 2 * config.stroke_speed
     if elapsed >= config.retreat / speed:
         return go(Phase.DONE), still
     return state, line_twist(config, state, X_WC, -speed * axis_W, t - state.line_since)

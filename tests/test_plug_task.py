@@ -102,23 +102,25 @@ def test_the_align_servo_brings_the_jaws_onto_the_socket_axis(task):
 
 
 def run_phases(c: PlugTaskConfig, seen, seconds: float = 40.0, kick=None, drift=(0.0, 0.0, 0.0), alter=None,
-               scale: float = 1.0):  # fmt: skip
+               scale: float = 1.0, shear=None):  # fmt: skip
     """Steps the task at 30 Hz, the camera moved by the commanded twist (``seen(t)``: whether the target is
     detected; ``kick``: (time [s], shift [m]): the camera shoved sideways then, as a drift of the robot
     would; ``drift`` [m/s, W]: the real camera moves this much faster than the estimate the task is given
     says, as a robot whose Jacobian is off does); returns the phases visited with their start times, the
     final state and the jaws' position in the receptacle's frame when the grip began. ``alter(state, m)``:
     the measurement the task gets instead of the perfect one; ``scale``: the real camera moves this many
-    times as far as the estimate says (a Jacobian off by a factor)."""
+    times as far as the estimate says (a Jacobian off by a factor); ``shear`` (3 x 3): the real camera is
+    off by this times the estimate's position besides (a Jacobian that turns part of a motion sideways)."""
     X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
     X_WC = RigidTransform()  # the estimate
     X_CG = RigidTransform(c.X_CG)
     state, visited, p_RG = initial_state(c), [], None
     for k in range(int(seconds * 30)):
         t = k / 30
-        X_real = RigidTransform(np.asarray(drift) * t) @ RigidTransform(
-            X_WC.rotation(), scale * X_WC.translation()
-        )
+        p_real = scale * X_WC.translation()
+        if shear is not None:
+            p_real = p_real + np.asarray(shear) @ X_WC.translation()
+        X_real = RigidTransform(np.asarray(drift) * t) @ RigidTransform(X_WC.rotation(), p_real)
         m = measure(X_real, X_WR, t) if seen(t) else TargetMeasurement(time=t)
         m = alter(state, m) if alter is not None else m
         state, V = step(c, state, t, m, X_WC.GetAsMatrix4())
@@ -151,8 +153,9 @@ def test_the_stroke_does_not_follow_a_box_without_the_targets_features():
     assert state.phase is Phase.DONE and np.hypot(*p_RG[:2]) < 1e-3
 
 
-def test_the_phases_run_in_order_and_the_stroke_ends_on_the_axis():
-    c = config("unplug", stroke=0.07)
+@pytest.mark.parametrize("retreat_speed", [0.0, 0.05])
+def test_the_phases_run_in_order_and_the_stroke_ends_on_the_axis(retreat_speed):
+    c = config("unplug", stroke=0.07, retreat_speed=retreat_speed)
     visited, state, p_RG = run_phases(c, lambda t: True)
     phases = [p for p, _ in visited]
     assert phases == [
@@ -168,7 +171,7 @@ def test_the_phases_run_in_order_and_the_stroke_ends_on_the_axis():
     assert times[Phase.DETECT] == pytest.approx(c.settle, abs=1 / 30)
     assert times[Phase.GRIP] - times[Phase.STROKE] == pytest.approx(c.stroke / c.stroke_speed, abs=1 / 15)
     assert times[Phase.DONE] - times[Phase.RETREAT] == pytest.approx(
-        c.retreat / (2 * c.stroke_speed), abs=1 / 15
+        c.retreat / (retreat_speed or 2 * c.stroke_speed), abs=1 / 15
     )
     assert state.valve == 1.0  # unplug: the jaws closed once, at the end of the stroke
     # The jaws on the socket's axis at their final pose: the target (here R's origin) target_offset ahead.
@@ -440,19 +443,42 @@ def test_a_blind_stroke_ends_at_the_grasp_however_far_off_the_estimate_is_along_
     assert p_RG[2] == pytest.approx(c.target_offset, abs=1e-3) and np.hypot(*p_RG[:2]) < 1e-3
 
 
+@pytest.mark.parametrize("press_speed", [0.0, 0.03])
 @pytest.mark.parametrize("scale", [0.85, 1.2])
-def test_the_press_goes_its_length_in_truth_however_far_off_the_estimate_is(scale):
+def test_the_press_goes_its_length_in_truth_however_far_off_the_estimate_is(scale, press_speed):
     """Plug-in's stroke presses ``press`` past full insertion, the real camera moving ``scale`` times as far
     as the estimate says, blind from 0.8 s into the stroke (the servo's average still catching up with its
     moving goal). With nothing in the way (no socket's contacts), the jaws end the press its length past
     the final pose within 1.5 mm: the lead over the tip that pushes is the plan's in truth. At the servo's
     averaged speed the camera ran on past the socket's face here (the average still held the catch-up), and
-    a trial's press fell 25 % short (the estimate's Jacobian)."""
+    a trial's press fell 25 % short (the estimate's Jacobian). At a ``press_speed`` of its own (0: the
+    stroke's), the press takes its length over that speed."""
     press = 0.05
-    c = config("plugin", stroke=0.07 + press)
-    _, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
+    c = config("plugin", stroke=0.07 + press, press_speed=press_speed)
+    visited, state, p_RG = run_phases(c, lambda t: True, alter=blind_late, scale=scale)
     assert state.phase is Phase.DONE and state.approach_ratio == pytest.approx(scale, rel=0.03)
     assert p_RG[2] == pytest.approx(c.target_offset - press, abs=1.5e-3)
+    times = dict(visited)
+    expected = c.standoff / c.stroke_speed + press / (press_speed or c.stroke_speed)
+    assert times[Phase.GRIP] - times[Phase.STROKE] == pytest.approx(expected, abs=1 / 15)
+
+
+@pytest.mark.parametrize("press_speed", [0.01, 0.03])
+def test_a_faster_press_keeps_the_sideways_correction_per_unit_of_travel(press_speed):
+    """The real camera goes 2 % of its travel along the axis sideways (a Jacobian that turns it), and the
+    press is blind from where the blades hide the slots. The lateral correction the camera found in the
+    servoed part is per unit of travel: a press three times as fast keeps the jaws within 0.2 mm of the
+    axis at the press's end, like the stroke's own pace (left at the servo's pace, 0.7 mm off)."""
+    press = 0.05
+    c = config("plugin", stroke=0.07 + press, press_speed=press_speed, align_frames=10)
+    shear = [[0.0, 0.0, 0.02], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+
+    def blind(state, m):
+        return m if camera_needed(c, state, m.time) else TargetMeasurement(time=m.time)
+
+    _, state, p_RG = run_phases(c, lambda t: True, alter=blind, shear=shear)
+    assert state.phase is Phase.DONE
+    assert np.hypot(*p_RG[:2]) < 2e-4
 
 
 @pytest.mark.parametrize("task", ["unplug", "plugin"])

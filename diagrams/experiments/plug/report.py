@@ -111,4 +111,6 @@ def scenario_summary(s) -> dict:
         "standoff_m": s.standoff,
         "gain": s.gain,
         "stroke_speed_m_s": s.stroke_speed,
+        "press_speed_m_s": s.press_speed,
+        "retreat_speed_m_s": s.retreat_speed,
     }

@@ -94,10 +94,15 @@ class PlugScenario:
     set by the approach ratio): the soft robot's tip lags its command by about this much to push the few
     newtons the receptacle's contacts take (probed, seed 1: 12 cm, of which the estimate then moved only
     80 % in truth, left the blades creeping at 6 mm in, where the contacts' hold ramps in)."""
+    press_speed: float = 0.01
+    """Plug-in: speed of the press, past the plan's full insertion [m/s] (its lateral correction scaled with
+    it)."""
     retreat: float = 0.12
     """Distance backed off along the axis after the grip or release [m]: unplug pulls the plug out against
     the hold over it, and the soft robot's tip lags its command by about 10 cm to pull a few newtons (with
     6 cm, held plugs stayed in)."""
+    retreat_speed: float = 0.02
+    """Speed of the retreat [m/s]."""
     settle: float = 3.0
     """Time for the robot to reach its start pose before the task's clock starts [s]."""
     phase_timeout: float = 30.0
@@ -178,7 +183,9 @@ def validate_scenario(s: PlugScenario) -> None:
             "max_speed": (1e-3, 0.2, "m/s"),
             "stroke_speed": (1e-3, 0.1, "m/s"),
             "press": (0.0, 0.2, "m"),
+            "press_speed": (1e-3, 0.1, "m/s"),
             "retreat": (0.01, 0.2, "m"),
+            "retreat_speed": (1e-3, 0.1, "m/s"),
             "settle": (0.0, 30.0, "s"),
             "phase_timeout": (0.5, 600.0, "s"),
             "lost_timeout": (0.05, 60.0, "s"),
