@@ -37,10 +37,14 @@ class TargetTracker(LeafSystem):
         - rgb_image
         - depth_image (optional)
         - detections
+        - image_time (optional)
         output_ports:
         - target
 
-    ``detections``: the YoloDetector's (with the image time they belong to). ``depth_image``: the aligned
+    ``detections``: the YoloDetector's (with the image time they belong to), each result used once: on
+    the first image at or after it, later ones coast on the target's features (below), as when YOLO misses
+    (a detector slower than the camera, or one run on every few frames). ``image_time``: the colour image's
+    time, which stamps the measurement (unconnected: the detections'). ``depth_image``: the aligned
     depth [m], 0 where there is none; unconnected, depth comes from the features' size. ``target``: a
     TargetMeasurement, not valid when there is no detection.
 
@@ -55,8 +59,8 @@ class TargetTracker(LeafSystem):
     the jaws) is still tracked by its own features (a socket's slots, a plug's back face in the depth
     image or, nearer than its range, by the face's colour), searched for inside the last frame's box grown
     by a third, for as long as they are found in frames no more than ``coast`` seconds apart. A plug's
-    face (``TargetMeasurement.face``) missed for a frame is kept that long and looked for again. Detections of
-    the image last measured (the camera rests) are not measured again.
+    face (``TargetMeasurement.face``) missed for a frame is kept that long and looked for again. The image
+    last measured (the camera rests) is not measured again.
     """
 
     def __init__(self, intrinsics: CameraIntrinsics, target: str, plug_width: float, *, period: float,
@@ -71,7 +75,9 @@ class TargetTracker(LeafSystem):
         self._rgb = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._detections = self.DeclareAbstractInputPort("detections", AbstractValue.Make(DetectionResult()))
+        self._image_time = self.DeclareVectorInputPort("image_time", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(TargetMeasurement()))
+        self._boxes_used = self.DeclareDiscreteState([-np.inf])  # the image time of the detections last used
         self._tool = None  # the tool's silhouette, with a mask only
         if mask is not None:
             tool = ToolView(self._nominal, distance_to(self._nominal))
@@ -81,19 +87,23 @@ class TargetTracker(LeafSystem):
 
     def _update(self, context, state) -> None:
         result: DetectionResult = self._detections.Eval(context)
+        # The image measured: its own time where given, else the one the detections belong to.
+        now = result.image_time
+        if self._image_time.HasValue(context):
+            now = float(self._image_time.Eval(context)[0])
+        last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
+        if now == last.time:
+            return  # no new image (the camera rests): the last measurement stands
+        new_boxes = result.image_time > context.get_discrete_state(self._boxes_used).get_value()[0]
+        state.get_mutable_discrete_state(self._boxes_used).SetFromVector([result.image_time])
         best = max(
-            (d for d in result.detections if d.class_name == self._target),
+            (d for d in result.detections if d.class_name == self._target and new_boxes),
             key=lambda d: d.score,
             default=None,
         )
-        last: TargetMeasurement = context.get_abstract_state(self._state).get_value()
-        if result.image_time == last.time:
-            return  # no new detections (the camera rests): the last measurement stands
-        measurement = TargetMeasurement(time=result.image_time)
-        face = last.face if last.face and result.image_time - last.face.time <= self._coast else None
-        coasting = (
-            best is None and (last.found or face is not None) and result.image_time - last.time <= self._coast
-        )
+        measurement = TargetMeasurement(time=now)
+        face = last.face if last.face and now - last.face.time <= self._coast else None
+        coasting = best is None and (last.found or face is not None) and now - last.time <= self._coast
         last_box = last.box if np.all(np.isfinite(last.box)) else face.extent if face else last.box
         if coasting:  # YOLO missed it: the slots or the plug's face, near where they were, carry the track
             x0, y0, x1, y1 = last_box
@@ -119,7 +129,7 @@ class TargetTracker(LeafSystem):
                 depth,
                 self._intrinsics,
                 best,
-                result.image_time,
+                now,
                 self._target,
                 self._plug_width,
                 clear=tool.clear if masked else None,
@@ -136,7 +146,7 @@ class TargetTracker(LeafSystem):
                         measurement, box=np.asarray(last_box, float) + np.tile(moved, 2)
                     )
                 else:
-                    measurement = TargetMeasurement(time=result.image_time)
+                    measurement = TargetMeasurement(time=now)
         if measurement.face is None and face is not None:  # a face missed for a frame is looked for again
             measurement = dataclasses.replace(measurement, face=face)
         half = measurement.half_length  # whole slots beside the tool: its running mean, kept across misses

@@ -213,3 +213,45 @@ def test_the_tracker_paints_over_the_tool_as_the_depth_image_shows_it():
     assert found[True, 1].found and found[True, 1].cut
     assert found[True, 1].pixel == pytest.approx([99.5, 99.5], abs=0.5)
     assert found[False, 0].found and not found[False, 1].found
+
+
+def test_a_detection_is_used_once_and_later_frames_coast_on_the_slots():
+    """YOLO on every other frame (or slower than the camera): its box is used on the first image at or after
+    it; the next image, with the same result, is tracked by its slots inside that box moved with them, and
+    each measurement carries its own image's time."""
+    import cv2
+    from pydrake.systems.analysis import Simulator
+
+    from ckm_drake.images import rgb_to_image
+    from ckm_drake.servo import CameraIntrinsics
+    from ckm_drake.yolo import Detection
+    from systems.target_tracker import TargetTracker
+    from systems.yolo_detector import DetectionResult
+
+    def face(shift: int) -> np.ndarray:
+        rgb = np.full((480, 640, 3), 200, np.uint8)
+        cv2.rectangle(rgb, (250 + shift, 180), (390 + shift, 340), (235, 232, 225), -1)
+        for x in (285, 345):
+            cv2.rectangle(rgb, (x + shift, 240), (x + 8 + shift, 280), (15, 15, 15), -1)
+        return rgb
+
+    tracker = TargetTracker(CameraIntrinsics(), "socket", 0.032, period=0.1, offset=0.0)
+    simulator = Simulator(tracker)
+    context = simulator.get_mutable_context()
+    box = Detection(np.array([250.0, 180.0, 390.0, 340.0]), 0, "socket", 0.9)
+    far = Detection(np.array([0.0, 0.0, 100.0, 100.0]), 0, "socket", 0.9)  # a box where no slots are
+    frames = [(face(0), 0.0), (face(5), 0.0), (face(10), 0.0), (face(15), 0.3)]
+    seen = []
+    for k, (rgb, detected_at) in enumerate(frames):
+        tracker.GetInputPort("rgb_image").FixValue(context, rgb_to_image(rgb))
+        tracker.GetInputPort("image_time").FixValue(context, [0.1 * k])
+        detections = (box,) if detected_at == 0.0 else (far,)
+        tracker.GetInputPort("detections").FixValue(context, DetectionResult(detections, detected_at))
+        simulator.AdvanceTo(0.1 * k + 0.05)
+        seen.append(tracker.GetOutputPort("target").Eval(context))
+    assert [m.time for m in seen] == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert all(m.valid and m.found for m in seen[:3])
+    for k in (1, 2):  # coasting: moved with the slots, the box with them
+        assert seen[k].pixel - seen[0].pixel == pytest.approx([5.0 * k, 0.0], abs=0.05)
+        assert seen[k].box - seen[0].box == pytest.approx([5.0 * k, 0.0] * 2, abs=0.05)
+    assert not seen[3].valid  # a new result is used as it is: its box holds no slots

@@ -239,7 +239,7 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     target = "plug" if trial.task == "unplug" else "socket"
     mode = "thread" if s.station.on_hardware else "sync"  # on the wall clock a slow frame must not stall it
     detector = builder.AddNamedSystem(
-        "camera0.yolo", YoloDetector(model, target, period=frame, offset=1e-4, mode=mode)
+        "camera0.yolo", YoloDetector(model, target, period=frame * s.detect_every, offset=1e-4, mode=mode)
     )
     builder.Connect(station.GetOutputPort("camera0.rgb_image"), detector.GetInputPort("rgb_image"))
     builder.Connect(station.GetOutputPort("camera0.image_time"), detector.GetInputPort("image_time"))
@@ -259,6 +259,7 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     if station.HasOutputPort("camera0.depth_image"):
         builder.Connect(station.GetOutputPort("camera0.depth_image"), tracker.GetInputPort("depth_image"))
     builder.Connect(detector.GetOutputPort("detections"), tracker.GetInputPort("detections"))
+    builder.Connect(station.GetOutputPort("camera0.image_time"), tracker.GetInputPort("image_time"))
     sequencer = builder.AddNamedSystem(
         "control.sequencer", PlugTaskSequencer(task_config(s, trial.task), X_TC(s), period=1.0 / s.servo_rate)
     )

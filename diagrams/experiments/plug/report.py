@@ -113,4 +113,5 @@ def scenario_summary(s) -> dict:
         "stroke_speed_m_s": s.stroke_speed,
         "press_speed_m_s": s.press_speed,
         "retreat_speed_m_s": s.retreat_speed,
+        "detect_every_frames": s.detect_every,
     }

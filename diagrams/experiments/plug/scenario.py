@@ -111,6 +111,9 @@ class PlugScenario:
     """A detection missing this long ends the trial [s] (shorter gaps: the robot holds still)."""
     detector_threshold: float = 0.4
     """The YOLO score a detection needs."""
+    detect_every: int = 1
+    """YOLO runs on every this many camera frames; on the frames between, the tracker follows the target's
+    own features inside its last box, moved with them (as when YOLO misses a frame)."""
     servo_rate: float = 30.0
     """Rate of the task sequencer and its servo [Hz] (the camera's frame rate)."""
     control_rate: float = 100.0
@@ -190,6 +193,7 @@ def validate_scenario(s: PlugScenario) -> None:
             "phase_timeout": (0.5, 600.0, "s"),
             "lost_timeout": (0.05, 60.0, "s"),
             "detector_threshold": (0.01, 0.99, ""),
+            "detect_every": (1, 30, "frames"),
             "servo_rate": (1.0, 240.0, "Hz"),
             "control_rate": (1.0, 1000.0, "Hz"),
             "slider_max_rate": (1e-4, 0.2, "m/s"),
