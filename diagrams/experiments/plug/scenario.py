@@ -94,15 +94,17 @@ class PlugScenario:
     set by the approach ratio): the soft robot's tip lags its command by about this much to push the few
     newtons the receptacle's contacts take (probed, seed 1: 12 cm, of which the estimate then moved only
     80 % in truth, left the blades creeping at 6 mm in, where the contacts' hold ramps in)."""
-    press_speed: float = 0.01
+    press_speed: float = 0.04
     """Plug-in: speed of the press, past the plan's full insertion [m/s] (its lateral correction scaled with
-    it)."""
+    it); the blades enter at ``stroke_speed``. At 1 cm/s the 16 cm press took 16 s of a 33 s trial; 3 and
+    4 cm/s left seeds 1-8 as they were (seed 4's jam, the others home)."""
     retreat: float = 0.12
     """Distance backed off along the axis after the grip or release [m]: unplug pulls the plug out against
     the hold over it, and the soft robot's tip lags its command by about 10 cm to pull a few newtons (with
     6 cm, held plugs stayed in)."""
-    retreat_speed: float = 0.02
-    """Speed of the retreat [m/s]."""
+    retreat_speed: float = 0.06
+    """Speed of the retreat [m/s] (2 cm/s before; at 4 and 6 cm/s unplug's seeds 1-6 and 1-4 still pulled
+    their plugs out)."""
     settle: float = 3.0
     """Time for the robot to reach its start pose before the task's clock starts [s]."""
     phase_timeout: float = 30.0
@@ -111,9 +113,10 @@ class PlugScenario:
     """A detection missing this long ends the trial [s] (shorter gaps: the robot holds still)."""
     detector_threshold: float = 0.4
     """The YOLO score a detection needs."""
-    detect_every: int = 1
-    """YOLO runs on every this many camera frames; on the frames between, the tracker follows the target's
-    own features inside its last box, moved with them (as when YOLO misses a frame)."""
+    detect_every: int = 3
+    """YOLO runs on every this many camera frames (10 Hz at 30 fps); on the frames between, the tracker
+    follows the target's own features inside its last box, moved with them (as when YOLO misses a frame).
+    On every frame it was a fifth of a trial's time."""
     servo_rate: float = 30.0
     """Rate of the task sequencer and its servo [Hz] (the camera's frame rate)."""
     control_rate: float = 100.0
