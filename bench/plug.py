@@ -1,8 +1,9 @@
-"""Eye-in-hand benchmark: wall time and real-time factor of the first seconds of a plug-in trial (approach,
-detect, align: the camera renders colour and depth and YOLO and the tracker run every frame), and the share
-of time spent in rendering, detection, tracking, control and the plant.
+"""Eye-in-hand benchmark: wall time and real-time factor of a trial's first ``--duration`` simulated seconds
+(by default the whole of a default plug-in trial; its first 8 s are the approach, detect and align, where
+the camera renders colour and depth each frame, YOLO runs on every third and the tracker on each), and the
+share of time spent in rendering, detection, tracking, control and the plant.
 
-Run: .venv/bin/python bench/plug.py [--task plugin] [--duration 8] [--seed 1] [--compare YAML]
+Run: .venv/bin/python bench/plug.py [--task plugin] [--duration 40] [--seed 1] [--compare YAML]
 (--compare: the same with these scenario fields too, in the same run, and the ratio; e.g. a 320 x 240
 colour stream: '{camera: {width: 320, height: 240, fx: 307.5, fy: 307.5, cx: 160.0, cy: 120.0}}')
 """
@@ -31,10 +32,12 @@ PARTS = {
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--task", choices=["unplug", "plugin"], default="plugin")
-    parser.add_argument("--duration", type=float, default=8.0, help="simulated seconds")
+    parser.add_argument("--duration", type=float, default=40.0, help="simulated seconds (at most)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--compare", help="scenario YAML to time against the default in the same run")
     args = parser.parse_args()
+    if not 0 < args.duration <= 600:
+        parser.error(f"--duration = {args.duration}; allowed: 0 < duration <= 600 simulated seconds")
     factors = [time_trial(args, None)]
     if args.compare:
         factors.append(time_trial(args, args.compare))
