@@ -6,7 +6,9 @@ from pydrake.systems.sensors import ImageRgba8U
 
 
 def image_to_rgb(image: ImageRgba8U) -> np.ndarray:
-    """(H, W, 3) uint8 copy of an ImageRgba8U."""
+    """(H, W, 3) uint8 copy of an ImageRgba8U (an empty one gives an empty array)."""
+    if image.width() == 0 or image.height() == 0:
+        return np.zeros((image.height(), image.width(), 3), np.uint8)  # cv2 refuses an empty image
     return cv2.cvtColor(image.data, cv2.COLOR_RGBA2RGB)  # 50 times as fast as numpy's strided copy
 
 

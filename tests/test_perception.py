@@ -418,3 +418,16 @@ def test_the_yolo_detector_does_not_detect_an_image_it_has_detected(known_onnx):
     sim.AdvanceTo(0.43)
     assert stamps == pytest.approx([0.0, 0.35])
     assert det.GetOutputPort("features").Eval(ctx).time == 0.6
+
+
+def test_image_conversions_round_trip_and_keep_an_empty_image_empty():
+    rgb = np.random.default_rng(0).integers(0, 256, (4, 5, 3), dtype=np.uint8)
+    image = rgb_to_image(rgb)
+    assert (image.data[:, :, 3] == 255).all()
+    back = image_to_rgb(image)
+    assert back.shape == (4, 5, 3) and back.dtype == np.uint8 and np.array_equal(back, rgb)
+    back[0, 0] = 0
+    assert np.array_equal(image.data[0, 0, :3], rgb[0, 0])  # a copy, not a view
+    from pydrake.systems.sensors import ImageRgba8U
+
+    assert image_to_rgb(ImageRgba8U()).shape == (0, 0, 3)  # a camera before its first frame
