@@ -171,14 +171,18 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     return np.concatenate([v, omega]), errors
 
 
+def _press(config: PlugTaskConfig) -> tuple[float, float]:
+    """(the press's speed [m/s], when in the stroke it begins [s]: where the plan is fully in)."""
+    return config.press_speed or config.stroke_speed, config.standoff / config.stroke_speed
+
+
 def stroke_standoff(config: PlugTaskConfig, elapsed: float) -> float:
     """How far before its final pose the stroke's plan has the gripper ``elapsed`` s into the stroke [m]:
     from ``standoff`` at ``stroke_speed`` to 0 (fully in), then at ``press_speed`` (negative: the press)."""
-    press = config.press_speed or config.stroke_speed
-    past = elapsed - config.standoff / config.stroke_speed
-    if press == config.stroke_speed or past <= 0:
+    press, begins = _press(config)
+    if press == config.stroke_speed or elapsed <= begins:
         return config.standoff - config.stroke_speed * elapsed
-    return -press * past
+    return -press * (elapsed - begins)
 
 
 def camera_needed(config: PlugTaskConfig, state: TaskState, t: float) -> bool:
@@ -278,8 +282,8 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
             # ... along the axis at the speed that is the plan's in truth (the press too: its length is
             # the lead over the tip that pushes, measured in truth)
             v_W = v_W + (config.stroke_speed / state.approach_ratio - v_W @ axis_W) * axis_W
-        press = config.press_speed or config.stroke_speed
-        pressing_since = state.since + config.standoff / config.stroke_speed
+        press, begins = _press(config)
+        pressing_since = state.since + begins
         if press != config.stroke_speed and t > pressing_since:  # the press, at its own speed
             if state.line_since < pressing_since:  # the line goes on from where its plan is at the switch
                 X0 = np.asarray(state.X_WC0, float).reshape(4, 4).copy()

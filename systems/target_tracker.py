@@ -97,7 +97,7 @@ class TargetTracker(LeafSystem):
         new_boxes = result.image_time > context.get_discrete_state(self._boxes_used).get_value()[0]
         state.get_mutable_discrete_state(self._boxes_used).SetFromVector([result.image_time])
         best = max(
-            (d for d in result.detections if d.class_name == self._target and new_boxes),
+            (d for d in (result.detections if new_boxes else ()) if d.class_name == self._target),
             key=lambda d: d.score,
             default=None,
         )

@@ -92,13 +92,15 @@ def add_sim_station(
         builder.ExportOutput(stamp, "camera0.image_time")
         if depth:
             builder.ExportOutput(depth[0], "camera0.depth_image")
-        samplers = [name for name in ("camera0.sampler", "camera0.depth") if builder.HasSubsystemNamed(name)]
-        for k, name in enumerate(samplers):  # one input gates both streams: no image taken while it is 0
-            port = builder.GetMutableSubsystemByName(name).GetInputPort("enabled")
-            if k == 0:
-                builder.ExportInput(port, "camera0.enabled")
-            else:
-                builder.ConnectInput("camera0.enabled", port)
+        if builder.HasSubsystemNamed("camera0.sampler"):  # a windowed camera has none (nor depth)
+            enabled = builder.ExportInput(
+                builder.GetMutableSubsystemByName("camera0.sampler").GetInputPort("enabled"),
+                "camera0.enabled",
+            )
+            if depth:  # one input gates both streams: no image taken while it is 0
+                builder.ConnectInput(
+                    enabled, builder.GetMutableSubsystemByName("camera0.depth").GetInputPort("enabled")
+                )
     if meshcat is not None:
         params = MeshcatVisualizerParams(role=Role.kIllustration)
         if meshcat_publish_period:

@@ -275,8 +275,8 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     builder.Connect(to_base.GetOutputPort("V_WC"), vk.GetInputPort("task_velocity"))
     saturated = vk.GetOutputPort("saturated")
     builder.Connect(sequencer.GetOutputPort("valve"), station.GetInputPort("gripper.valve"))
-    if station.HasInputPort("camera0.enabled"):  # no image taken in the phases that use none
-        builder.Connect(sequencer.GetOutputPort("camera_enabled"), station.GetInputPort("camera0.enabled"))
+    # no image taken in the phases that use none (both stations have the input: the tip camera is sampled)
+    builder.Connect(sequencer.GetOutputPort("camera_enabled"), station.GetInputPort("camera0.enabled"))
     for port in ("phase", "task_state", "valve"):
         builder.ExportOutput(sequencer.GetOutputPort(port), port)
     for port in ("truth.grasp", "truth.insertion_depth", "truth.grasp_error", "truth.body_poses"):
