@@ -107,30 +107,29 @@ def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points:
     from ``tries`` samples and fitted to those points by least squares: a wall plate that fills only part
     of the ring, 6-7 mm proud of the wall, tilted a fit of all its points by 2-3 degrees."""
     h, w = depth.shape
-    x0, y0, x1, y1 = _grow(box, 0.15, w, h)
-    u, v, z = _back_project(depth, intrinsics, _grow(box, 0.6, w, h))
-    ring = (z > 0) & ~((u >= x0) & (u < x1) & (v >= y0) & (v < y1))
-    if ring.sum() < min_points:
+    _, _, z, points = _back_project(depth, intrinsics, _grow(box, 0.6, w, h), hole=_grow(box, 0.15, w, h))
+    if len(z) < min_points:
         return np.full(3, np.nan), np.full(3, np.nan)
-    points = _points(u, v, z, intrinsics, ring)
-    plane = _dominant_plane(points, _threshold(inlier, z[ring]), tries, min_points)
+    plane = _dominant_plane(points, _threshold(inlier, z), tries, min_points)
     return (plane[0], plane[1]) if plane else (np.full(3, np.nan), np.full(3, np.nan))
 
 
-def _back_project(depth: np.ndarray, intrinsics: CameraIntrinsics, window):
-    """A window (x0, y0, x1, y1) of the depth image as pixel columns u, rows v and depths z, each shaped as
-    the window (:func:`_points` makes the points of the pixels wanted)."""
+def _back_project(depth: np.ndarray, intrinsics: CameraIntrinsics, window, hole=None):
+    """The pixels with a depth in a window (x0, y0, x1, y1) of the depth image, less those in ``hole`` (a
+    window inside it), in the image's row order: their columns u and rows v [px], depths z [m] and points
+    in the camera frame [m] (N x 3)."""
     x0, y0, x1, y1 = window
-    v, u = np.mgrid[y0:y1, x0:x1]
-    return u, v, depth[y0:y1, x0:x1].astype(float)
-
-
-def _points(u, v, z, intrinsics: CameraIntrinsics, mask) -> np.ndarray:
-    """The points in the camera frame [m] (N x 3) of the pixels where ``mask`` holds."""
-    z = z[mask]
-    return np.stack(
-        [(u[mask] - intrinsics.cx) / intrinsics.fx * z, (v[mask] - intrinsics.cy) / intrinsics.fy * z, z], -1
-    )
+    patch = depth[y0:y1, x0:x1]
+    seen = patch > 0
+    if hole is not None:
+        seen[hole[1] - y0 : hole[3] - y0, hole[0] - x0 : hole[2] - x0] = False
+    v, u = np.nonzero(seen)
+    u, v, z = u + x0, v + y0, patch[seen].astype(float)
+    points = np.empty((len(z), 3))
+    points[:, 0] = (u - intrinsics.cx) / intrinsics.fx * z
+    points[:, 1] = (v - intrinsics.cy) / intrinsics.fy * z
+    points[:, 2] = z
+    return u, v, z, points
 
 
 def _threshold(inlier: float, z: np.ndarray) -> float:
@@ -174,17 +173,15 @@ def plug_face(depth: np.ndarray, intrinsics: CameraIntrinsics, box, wall_normal,
     where a corner of it is within 3 mm of ``min_range`` (the depth's): the rest of the face, or the stub's
     root, would pass for it."""
     h, w = depth.shape
-    u, v, z = _back_project(depth, intrinsics, _grow(box, 0.2, w, h))
-    seen = z > 0
-    points = _points(u, v, z, intrinsics, seen)
+    u, v, z, points = _back_project(depth, intrinsics, _grow(box, 0.2, w, h))
     proud = (points - wall_point) @ wall_normal > min_height
     if proud.sum() < min_points:
         return None
-    plane = _dominant_plane(points[proud], _threshold(inlier, z[seen][proud]), 60, min_points)
+    plane = _dominant_plane(points[proud], _threshold(inlier, z[proud]), 60, min_points)
     if plane is None:
         return None
     normal, centre, inliers = plane
-    us, vs = u[seen][proud][inliers], v[seen][proud][inliers]
+    us, vs = u[proud][inliers], v[proud][inliers]
     (u0, u1), (v0, v1) = np.percentile(us, [2, 98]), np.percentile(vs, [2, 98])
     corners = [plane_depth(normal, centre, intrinsics, (a, b)) for a in (u0, u1) for b in (v0, v1)]
     if min(corners) < min_range + 3e-3:
@@ -227,8 +224,11 @@ def colour_extent(rgb: np.ndarray, colour, near, tolerance: float = 20.0):
     x0, y0, x1, y1 = _grow(near, 1 / 3, w, h)
     if x1 - x0 < 4 or y1 - y0 < 4:
         return None
-    patch = rgb[y0:y1, x0:x1, :3].astype(np.int16)
-    mask = (np.abs(patch - np.asarray(colour, np.int16)).max(axis=2) <= tolerance).astype(np.uint8)
+    # each channel within the tolerance of the colour's whole levels: |p - c| <= t, p between c -/+ floor(t)
+    level, reach = np.asarray(colour, np.int16).astype(int), int(np.floor(tolerance))
+    patch = np.ascontiguousarray(rgb[y0:y1, x0:x1, :3])
+    low, high = (tuple(int(c) for c in np.clip(level + d, 0, 255)) for d in (-reach, reach))
+    mask = cv2.inRange(patch, low, high)
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))  # no stray pixel joins it
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if count < 2:

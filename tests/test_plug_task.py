@@ -323,6 +323,23 @@ def plug_frame(z_face: float, centre, min_range: float, face_rgb=(62, 54, 74), p
     return rgb, depth, (cx - 3 * half[0], cy - half[1], cx + 1.15 * half[0], cy + half[1])
 
 
+def test_a_colour_s_extent_holds_the_pixels_within_its_tolerance_on_every_channel():
+    """The piece is the pixels with |p - c| <= t on each channel, c the colour's whole levels: with c =
+    (100.7, 40.2, 200.9) and t = 7.9, levels 93-107, 33-47 and 193-207. A rectangle at the edges of those
+    (each channel at its end in turn) is the extent; a ring around it one level out is not in it."""
+    from ckm_drake.target_measurement import colour_extent
+
+    colour, level = np.array([100.7, 40.2, 200.9]), np.array([100, 40, 200])
+    rgb = np.full((120, 160, 3), (0, 255, 0), np.uint8)
+    rgb[40:80, 50:110] = level + 8 * np.array([1, 0, 0])  # the ring: one level out on the red channel
+    rgb[44:76, 54:80] = level + [7, -7, 7]  # each channel at an end of its range
+    rgb[44:76, 80:106] = level + [-7, 7, -7]
+    extent, side = colour_extent(rgb, colour, (50, 40, 110, 80), tolerance=7.9)
+    assert side == "" and extent.tolist() == [53.5, 43.5, 105.5, 75.5]
+    ring, _ = colour_extent(rgb, colour, (50, 40, 110, 80), tolerance=8.0)
+    assert ring.tolist() == [49.5, 39.5, 109.5, 79.5]
+
+
 def test_a_plug_face_nearer_than_the_depth_s_range_is_followed_by_its_colour():
     """Seen at 0.13 m, the face is found in the depth image and its colour and size kept; at 0.10 m, where
     the depth image has none of it (its range starts at 0.11 m), it is found by its colour: its centre
