@@ -1,5 +1,8 @@
 """The D435i's depth stream aligned with the colour stream: rendered depth, the camera's noise and range."""
 
+import math
+
+import numba
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -64,12 +67,11 @@ class D435iDepth(LeafSystem):
         """What the camera reports for true depths ``z`` [m] at ``time`` (0 = no depth)."""
         z = np.asarray(z, np.float32)
         rng = np.random.default_rng([self._seed, int(round(time * 1e6))])
-        valid = np.isfinite(z) & (z >= self._range[0]) & (z <= self._range[1])
-        z = np.where(valid, z, 0.0).astype(np.float32)
-        noisy = z + (self._k * z * z) * rng.standard_normal(z.shape, dtype=np.float32)
-        if self._step > 0:
-            noisy = np.round(noisy / self._step) * self._step
-        return np.where(valid, noisy, 0.0).astype(np.float32)
+        noise = rng.standard_normal(z.shape, dtype=np.float32)
+        out = np.empty(z.shape, np.float32)
+        low, high = self._range
+        _reading(z.reshape(-1), noise.reshape(-1), low, high, self._k, self._step, out.reshape(-1))
+        return out
 
     def _update(self, context, state) -> None:
         if self._enabled.HasValue(context) and not self._enabled.Eval(context)[0]:
@@ -79,3 +81,19 @@ class D435iDepth(LeafSystem):
         out.mutable_data[:, :, 0] = self.sensor_depth(rendered.data[:, :, 0], context.get_time())
         state.get_mutable_abstract_state(self._image).set_value(out)
         state.get_mutable_discrete_state(self._time).SetFromVector([context.get_time()])
+
+
+@numba.njit(cache=True, fastmath=False, nogil=True)
+def _reading(z, noise, low, high, k, step, out):
+    """out = Z + k Z^2 noise, rounded to ``step`` (none for 0), where ``low`` <= Z <= ``high`` (finite),
+    else 0; in single precision, each operation as numpy does it on float32 arrays with Python floats
+    (the floats made single first): one pass, where numpy's array operations took six."""
+    low, high = np.float32(low), np.float32(high)
+    k, step = np.float32(k), np.float32(step)
+    for i in range(z.size):
+        zi = z[i]
+        if math.isfinite(zi) and zi >= low and zi <= high:
+            reading = zi + k * zi * zi * noise[i]
+            out[i] = np.rint(reading / step) * step if step > 0 else reading
+        else:
+            out[i] = 0.0

@@ -344,6 +344,32 @@ def test_the_d435i_depth_reads_a_wall_with_a_stereo_cameras_noise_and_range():
     assert not np.array_equal(again, depth.sensor_depth(np.full((4, 4), 0.5), time=0.2))
 
 
+def test_the_d435i_depth_reading_is_the_formula_on_float32_arrays():
+    """The compiled reading is, to the bit, Z + (k Z Z) n rounded to the step where Z is in range (0
+    elsewhere: nearer, farther, NaN, infinite), written with numpy on float32 arrays, n the frame's
+    draws."""
+    from systems.d435i_depth import D435iDepth
+
+    rng = np.random.default_rng(1)
+    z = rng.uniform(0.0, 3.5, (48, 64)).astype(np.float32)
+    z[rng.random(z.shape) < 0.05], z[rng.random(z.shape) < 0.05] = np.inf, np.nan
+    z[0, :4] = [0.28, 3.0, -np.inf, 0.0]  # the range's ends are in it
+    for step in (1e-3, 0.0):
+        camera = D435iDepth(1 / 30, 220.0, seed=7, step=step, subpixel=0.3)
+        for t in (0.0, 2.5):
+            n = np.random.default_rng([7, int(round(t * 1e6))]).standard_normal(z.shape, dtype=np.float32)
+            valid = np.isfinite(z) & (z >= 0.28) & (z <= 3.0)
+            zv = np.where(valid, z, np.float32(0))
+            k = 0.3 / (220.0 * 0.050)
+            expected = zv + (k * zv * zv) * n
+            if step:
+                expected = np.round(expected / step) * step
+            expected = np.where(valid, expected, np.float32(0))
+            reading = camera.sensor_depth(z, t)
+            assert reading.dtype == np.float32 and np.array_equal(reading, expected)
+            assert reading[0, 0] > 0 and reading[0, 1] > 0 and not reading[0, 2:4].any()
+
+
 def test_the_depth_stream_is_aligned_with_the_colour_stream():
     """A box's edge lies on the same pixel column in both images, and its depth is the true distance."""
     builder = DiagramBuilder()
