@@ -72,6 +72,12 @@ class PlugTaskConfig:
     """The blind part of the stroke goes on at the servo's velocity averaged over about this many frames
     (an exponential average): it keeps the lateral correction the camera found necessary, which the
     socket's axis in the slider estimate drops (the estimate's Jacobian is off by the sag's few per cent)."""
+    approach_speed: float = 0.0
+    """The stroke's speed until the plan is ``slow_standoff`` before the final pose [m/s], servoed on the
+    camera; 0: ``stroke_speed`` all the way."""
+    slow_standoff: float = 0.025
+    """Where the stroke slows to ``stroke_speed`` [m]: before the blades meet the receptacle's face, or
+    the jaws the plug."""
     press_speed: float = 0.0
     """The stroke's speed past the plan's full insertion (its first ``standoff``: plug-in's press) [m/s];
     0: ``stroke_speed``. The blind press goes this many times as fast as the stroke, its lateral
@@ -171,18 +177,32 @@ def align_twist(config: PlugTaskConfig, m: TargetMeasurement, R_WC: np.ndarray, 
     return np.concatenate([v, omega]), errors
 
 
+def _approach(config: PlugTaskConfig) -> tuple[float, float, float]:
+    """(the stroke's first speed [m/s], how long it goes at it [s], the standoff where it ends [m]): at
+    ``approach_speed`` to ``slow_standoff``, where the stroke starts farther and has one."""
+    if not config.approach_speed or config.standoff <= config.slow_standoff:
+        return config.stroke_speed, 0.0, config.standoff
+    fast = (config.standoff - config.slow_standoff) / config.approach_speed
+    return config.approach_speed, fast, config.slow_standoff
+
+
 def _press(config: PlugTaskConfig) -> tuple[float, float]:
     """(the press's speed [m/s], when in the stroke it begins [s]: where the plan is fully in)."""
-    return config.press_speed or config.stroke_speed, config.standoff / config.stroke_speed
+    _, fast, slowing = _approach(config)
+    return config.press_speed or config.stroke_speed, fast + slowing / config.stroke_speed
 
 
-def stroke_standoff(config: PlugTaskConfig, elapsed: float) -> float:
-    """How far before its final pose the stroke's plan has the gripper ``elapsed`` s into the stroke [m]:
-    from ``standoff`` at ``stroke_speed`` to 0 (fully in), then at ``press_speed`` (negative: the press)."""
+def stroke_standoff(config: PlugTaskConfig, elapsed: float) -> tuple[float, float]:
+    """(how far before its final pose the stroke's plan has the gripper [m], how fast that closes [m/s])
+    ``elapsed`` s into the stroke: from ``standoff`` at ``approach_speed`` to ``slow_standoff``, then at
+    ``stroke_speed`` to 0 (fully in), then at ``press_speed`` (negative: the press)."""
+    approach, fast, slowing = _approach(config)
     press, begins = _press(config)
+    if elapsed < fast:
+        return config.standoff - approach * elapsed, approach
     if press == config.stroke_speed or elapsed <= begins:
-        return config.standoff - config.stroke_speed * elapsed
-    return -press * (elapsed - begins)
+        return slowing - config.stroke_speed * (elapsed - fast), config.stroke_speed
+    return -press * (elapsed - begins), press
 
 
 def camera_needed(config: PlugTaskConfig, state: TaskState, t: float) -> bool:
@@ -190,7 +210,7 @@ def camera_needed(config: PlugTaskConfig, state: TaskState, t: float) -> bool:
     servoed (``standoff`` > ``blind_standoff``). Settling, blind, gripping and retreating, no frame is
     used, so none need be taken (rendered, detected, tracked)."""
     if state.phase is Phase.STROKE:
-        return stroke_standoff(config, t - state.since) > config.blind_standoff
+        return stroke_standoff(config, t - state.since)[0] > config.blind_standoff
     return state.phase in (Phase.DETECT, Phase.ALIGN)
 
 
@@ -255,11 +275,11 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
         return state, twist
     axis_W = -np.array(state.normal_W)  # into the wall
     if state.phase is Phase.STROKE:
-        standoff = stroke_standoff(config, elapsed)
+        standoff, closing = stroke_standoff(config, elapsed)
         if standoff <= config.standoff - config.stroke:
             return go(Phase.GRIP, valve=1.0 - state.valve), still
         if fresh and m.found and standoff > config.blind_standoff:  # its features seen: servo on them
-            twist, e = align_twist(config, m, R_WC, -axis_W, standoff, config.stroke_speed)
+            twist, e = align_twist(config, m, R_WC, -axis_W, standoff, closing)
             mean = twist
             if state.stroke_twist:
                 mean = np.array(state.stroke_twist) + (twist - state.stroke_twist) / config.blind_frames

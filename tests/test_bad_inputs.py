@@ -72,6 +72,18 @@ BAD = [
         "camera.depth = false",
     ),
     (["plug", "--model", "/etc/hostname", "--scenario-text", "{gripper: {delay: 9}}"], "gripper.delay = 9.0"),
+    (
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{approach_speed: 0.5}"],
+        "approach_speed = 0.5; allowed: 0 (the stroke_speed) or 0.001 to 0.1 m/s",
+    ),
+    (
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{slow_standoff: 0}"],
+        "slow_standoff = 0.0; allowed: 0.005 to 0.2 m",
+    ),
+    (
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{camera: {depth_stride: 3}}"],
+        "camera.depth_stride = 3; allowed: 1 to 8, dividing the image's sides (640 x 480)",
+    ),
     (["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {clearance: .nan}}"], "nan"),
     (
         ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {blade_chamfer: 0.001}}"],

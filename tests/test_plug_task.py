@@ -15,6 +15,7 @@ from ckm_drake.plug_task import (
     desired_features,
     initial_state,
     step,
+    stroke_standoff,
 )
 from ckm_drake.servo import CameraIntrinsics
 from ckm_drake.target_measurement import TargetMeasurement, box_depth, plane_depth, wall_normal, wall_plane
@@ -177,6 +178,31 @@ def test_the_phases_run_in_order_and_the_stroke_ends_on_the_axis(retreat_speed):
     # The jaws on the socket's axis at their final pose: the target (here R's origin) target_offset ahead.
     assert np.hypot(*p_RG[:2]) < 1e-4
     assert p_RG[2] == pytest.approx(c.standoff - c.stroke + c.target_offset, abs=5e-4)
+
+
+@pytest.mark.parametrize("task", ["unplug", "plugin"])
+def test_a_faster_approach_slows_before_contact_and_ends_the_stroke_on_the_axis(task):
+    """At an ``approach_speed`` of 3 cm/s to ``slow_standoff`` (2.5 cm), then the stroke's 1 cm/s: the
+    plan's standoff is continuous and falls at those speeds (and at the press's past 0), the camera is
+    wanted through the fast part, the stroke takes 4.5 cm / 3 cm/s + 2.5 cm / 1 cm/s (plus the press's
+    length over its speed), and the jaws end on the axis at their final pose, as at one pace."""
+    press = 0.03 if task == "plugin" else 0.0
+    c = config(task, stroke=0.07 + press, approach_speed=0.03, slow_standoff=0.025, press_speed=0.02)
+    t = np.linspace(0.0, 5.0, 5001)
+    plan = np.array([stroke_standoff(c, x) for x in t])
+    assert np.abs(np.diff(plan[:, 0])).max() < 0.03 * 1e-3 + 1e-12  # continuous: at most 3 cm/s x 1 ms
+    assert plan[0].tolist() == [0.07, 0.03] and plan[1400, 1] == 0.03 and plan[1600, 1] == 0.01
+    assert plan[1500, 0] == pytest.approx(0.025) and plan[4000, 0] == pytest.approx(0.0)
+    assert plan[4500] == pytest.approx([-0.01, 0.02])
+    state = dataclasses.replace(initial_state(c), phase=Phase.STROKE, since=0.0)
+    assert all(camera_needed(c, state, x) for x in t[t < 3.7])
+    visited, state, p_RG = run_phases(c, lambda t: True)
+    assert state.phase is Phase.DONE
+    times = dict(visited)
+    expected = 0.045 / 0.03 + 0.025 / 0.01 + press / 0.02
+    assert times[Phase.GRIP] - times[Phase.STROKE] == pytest.approx(expected, abs=1 / 15)
+    assert np.hypot(*p_RG[:2]) < 1e-4
+    assert p_RG[2] == pytest.approx(c.standoff - c.stroke + c.target_offset, abs=1e-3)  # a frame at 2 cm/s
 
 
 def test_a_blind_stroke_pulls_a_drift_back_onto_its_line():

@@ -189,6 +189,8 @@ def task_config(scenario: PlugScenario, task: str) -> PlugTaskConfig:
         retreat=s.retreat,
         retreat_speed=s.retreat_speed,
         stroke_speed=s.stroke_speed,
+        approach_speed=s.approach_speed,
+        slow_standoff=s.slow_standoff,
         press_speed=s.press_speed,
         align_tolerance_px=s.align_tolerance_px,
         align_frames=s.align_frames,

@@ -111,6 +111,8 @@ def scenario_summary(s) -> dict:
         "standoff_m": s.standoff,
         "gain": s.gain,
         "stroke_speed_m_s": s.stroke_speed,
+        "approach_speed_m_s": s.approach_speed,
+        "slow_standoff_m": s.slow_standoff,
         "press_speed_m_s": s.press_speed,
         "retreat_speed_m_s": s.retreat_speed,
         "detect_every_frames": s.detect_every,

@@ -89,6 +89,12 @@ class PlugScenario:
     """Speed limit of the camera in the servo phases [m/s]."""
     stroke_speed: float = 0.01
     """Speed of the final stroke along the socket's axis [m/s]."""
+    approach_speed: float = 0.0
+    """Speed of the stroke's first part, servoed on the camera, until ``slow_standoff`` [m/s]; 0:
+    ``stroke_speed`` all the way."""
+    slow_standoff: float = 0.025
+    """Where the stroke slows to ``stroke_speed``: this far before the final pose [m] (the blades meet the
+    receptacle's face about 16 mm before it, the jaws' pads reach the plug's sides about 20 mm before)."""
     press: float = 0.16
     """Plug-in: the stroke's command goes this far past full insertion [m], in truth (the estimate's pace
     set by the approach ratio): the soft robot's tip lags its command by about this much to push the few
@@ -188,6 +194,7 @@ def validate_scenario(s: PlugScenario) -> None:
             "angular_gain": (0.0, 10.0, "1/s"),
             "max_speed": (1e-3, 0.2, "m/s"),
             "stroke_speed": (1e-3, 0.1, "m/s"),
+            "slow_standoff": (0.005, 0.2, "m"),
             "press": (0.0, 0.2, "m"),
             "press_speed": (1e-3, 0.1, "m/s"),
             "retreat": (0.01, 0.2, "m"),
@@ -203,6 +210,10 @@ def validate_scenario(s: PlugScenario) -> None:
             "meshcat_publish_period": (1e-3, 1.0, "s"),
         },
     )
+    if s.approach_speed != 0 and not 1e-3 <= s.approach_speed <= 0.1:
+        raise ValueError(
+            f"approach_speed = {s.approach_speed}; allowed: 0 (the stroke_speed) or 0.001 to 0.1 m/s"
+        )
     for name in ("socket_xyz", "socket_jitter"):
         if len(getattr(s, name)) != 3:
             raise ValueError(f"{name} = {getattr(s, name)}; allowed: 3 numbers [m]")
