@@ -84,14 +84,8 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
         "depth_min_range": (0.0, 1.0, "m"),
         "depth_max_range": (0.1, 20.0, "m"),
         "depth_fx": (0.0, 1e4, "px (0: fx)"),
-        "depth_stride": (1, 8, "px"),
     }
     check_fields(c, prefix, ranges=ranges)
-    if c.width % c.depth_stride or c.height % c.depth_stride:
-        raise ValueError(
-            f"{prefix}depth_stride = {c.depth_stride}; allowed: 1 to 8, dividing the image's sides "
-            f"({c.width} x {c.height})"
-        )
     if not c.depth_min_range < c.depth_max_range:
         raise ValueError(
             f"{prefix}depth_min_range = {c.depth_min_range}, depth_max_range = {c.depth_max_range}; "

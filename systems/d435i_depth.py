@@ -29,10 +29,8 @@ class D435iDepth(LeafSystem):
     (closer than ``min_range``, farther than ``max_range``, or nothing there), else Z with a stereo
     camera's noise, sigma(Z) = Z^2 * ``subpixel`` / (``fx`` * ``baseline``) (0.65 mm at 0.5 m for the
     defaults), quantised to ``step`` (the D435i's z16 unit, 1 mm). The noise is drawn from (``seed``,
-    frame time), so a run is reproducible. ``stride``: the rendered depth has 1/``stride`` of the colour's
-    pixels each way, and each of its readings fills ``stride`` x ``stride`` pixels of the aligned image
-    (as a depth stream of lower resolution aligned to the colour's). ``enabled``: while connected and 0, no
-    image is taken (none rendered): the last one and its time are held.
+    frame time), so a run is reproducible. ``enabled``: while connected and 0, no image is taken (none
+    rendered): the last one and its time are held.
     """
 
     def __init__(
@@ -46,7 +44,6 @@ class D435iDepth(LeafSystem):
         subpixel: float = 0.08,
         step: float = 1e-3,
         seed: int = 0,
-        stride: int = 1,
     ):
         super().__init__()
         for name, value in (("period", period), ("fx", fx), ("baseline", baseline), ("max_range", max_range)):
@@ -57,9 +54,7 @@ class D435iDepth(LeafSystem):
             raise ValueError(f"subpixel = {subpixel}, step = {step}; allowed: >= 0")
         self._k = subpixel / (fx * baseline)
         self._range = (min_range, max_range)
-        if not (isinstance(stride, int) and stride >= 1):
-            raise ValueError(f"stride = {stride}; allowed: a whole number >= 1")
-        self._step, self._seed, self._stride = step, seed, stride
+        self._step, self._seed = step, seed
         self._input = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._enabled = self.DeclareVectorInputPort("enabled", 1)
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageDepth32F()))
@@ -81,10 +76,9 @@ class D435iDepth(LeafSystem):
     def _update(self, context, state) -> None:
         if self._enabled.HasValue(context) and not self._enabled.Eval(context)[0]:
             return
-        rendered, n = self._input.Eval(context), self._stride
-        out = ImageDepth32F(rendered.width() * n, rendered.height() * n)
-        reading = self.sensor_depth(rendered.data[:, :, 0], context.get_time())
-        out.mutable_data[:, :, 0] = reading if n == 1 else reading.repeat(n, axis=0).repeat(n, axis=1)
+        rendered = self._input.Eval(context)
+        out = ImageDepth32F(rendered.width(), rendered.height())
+        out.mutable_data[:, :, 0] = self.sensor_depth(rendered.data[:, :, 0], context.get_time())
         state.get_mutable_abstract_state(self._image).set_value(out)
         state.get_mutable_discrete_state(self._time).SetFromVector([context.get_time()])
 

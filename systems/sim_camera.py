@@ -61,11 +61,6 @@ class SimCameraConfig:
     depth_fx: float = 0.0
     """Focal length of the depth stream before alignment [px], which sets its noise (0: the colour
     stream's fx); a D435i's depth at 848 x 480 has about 420, at 424 x 240 about 220."""
-    depth_stride: int = 1
-    """The depth is rendered at 1/N of the colour's resolution, each of its pixels filling N x N pixels of
-    the aligned image. A D435i's depth stream (wider in view than its colour) holds about 307 x 166 samples
-    of a 640 x 480 colour image at 424 x 240, and 2.1 x 2.9 colour pixels share each: 2 is nearer that
-    than 1."""
     render_window: list[float] = dataclasses.field(default_factory=list)
     """[x0, y0, x1, y1] px, containing the principal point: a fixed camera (parent 'world', colour only)
     renders only this window again each frame while what moves in the scene (the station's
@@ -94,13 +89,6 @@ def add_sim_camera(
         scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
     info = CameraInfo(config.width, config.height, config.fx, config.fy, config.cx, config.cy)
     core = RenderCameraCore(RENDERER, info, ClippingRange(config.near, config.far), RigidTransform())
-    n = config.depth_stride  # the depth's camera: the same view, 1/n of the pixels (Drake's pixel convention)
-    depth_info = CameraInfo(
-        config.width // n, config.height // n, config.fx / n, config.fy / n, config.cx / n, config.cy / n
-    )
-    depth_core = RenderCameraCore(
-        RENDERER, depth_info, ClippingRange(config.near, config.far), RigidTransform()
-    )
     parent = (
         plant.GetFrameByName(config.parent_frame) if config.parent_frame != "world" else plant.world_frame()
     )
@@ -110,7 +98,7 @@ def add_sim_camera(
         body_id,
         X_BC,
         ColorRenderCamera(core, False),
-        DepthRenderCamera(depth_core, DepthRange(config.near, config.far)),
+        DepthRenderCamera(core, DepthRange(config.near, config.far)),
     )
     sensor = builder.AddNamedSystem(f"{name}.sensor", sensor)
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
@@ -149,7 +137,6 @@ def add_sim_camera(
             min_range=config.depth_min_range,
             max_range=config.depth_max_range,
             seed=config.seed,
-            stride=n,
         ),
     )
     builder.Connect(sensor.depth_image_32F_output_port(), depth.GetInputPort("depth_image"))

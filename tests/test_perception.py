@@ -370,18 +370,15 @@ def test_the_d435i_depth_reading_is_the_formula_on_float32_arrays():
             assert reading[0, 0] > 0 and reading[0, 1] > 0 and not reading[0, 2:4].any()
 
 
-@pytest.mark.parametrize("stride", [1, 2])
-def test_the_depth_stream_is_aligned_with_the_colour_stream(stride):
-    """A box's edges lie on the same pixel columns in both images (within the depth's pixel, where it is
-    rendered at half the colour's resolution: its readings fill 2 x 2 pixels), and its depth is the true
-    distance."""
+def test_the_depth_stream_is_aligned_with_the_colour_stream():
+    """A box's edge lies on the same pixel column in both images, and its depth is the true distance."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     plant.RegisterVisualGeometry(
         plant.world_body(), RigidTransform([0.05, 0, 0.5]), Box(0.1, 0.4, 0.01), "wall", [0.9, 0.9, 0.9, 1]
     )
     plant.Finalize()
-    config = SimCameraConfig(depth=True, depth_min_range=0.2, depth_stride=stride)
+    config = SimCameraConfig(depth=True, depth_min_range=0.2)
     rgb, _, depth = add_sim_camera(builder, plant, scene_graph, config)
     builder.ExportOutput(rgb, "rgb")
     builder.ExportOutput(depth, "depth")
@@ -394,15 +391,11 @@ def test_the_depth_stream_is_aligned_with_the_colour_stream(stride):
     row = config.height // 2
     lit = np.abs(colour[row] - colour[0, 0]).sum(1) > 30  # not the background
     has_depth = z[row] > 0
-    assert z.shape == colour.shape[:2] and lit.sum() > 50
-    edges = [np.flatnonzero(np.diff(x.astype(int))) for x in (lit, has_depth)]
-    assert len(edges[0]) == len(edges[1]) == 2 and np.abs(edges[0] - edges[1]).max() <= stride - 1
+    assert lit.sum() > 50 and np.array_equal(lit, has_depth)
     face = 0.5 - 0.005
     assert np.median(z[row][has_depth]) == pytest.approx(face, abs=2e-3)
     # The left edge at x = 0: the principal point's column.
-    assert abs(np.argmax(has_depth) - config.intrinsics().cx) <= stride
-    blocks = z[: z.shape[0] // stride * stride].reshape(-1, stride, z.shape[1] // stride, stride)
-    assert (blocks == blocks[:, :1, :, :1]).all()  # each reading fills its stride x stride pixels
+    assert abs(np.argmax(has_depth) - config.intrinsics().cx) <= 1
 
 
 def test_the_station_s_camera_takes_no_image_of_either_stream_while_not_enabled():
