@@ -89,12 +89,13 @@ class PlugScenario:
     """Speed limit of the camera in the servo phases [m/s]."""
     stroke_speed: float = 0.01
     """Speed of the final stroke along the socket's axis [m/s]."""
-    approach_speed: float = 0.0
+    approach_speed: float = 0.02
     """Speed of the stroke's first part, servoed on the camera, until ``slow_standoff`` [m/s]; 0:
-    ``stroke_speed`` all the way."""
-    slow_standoff: float = 0.025
+    ``stroke_speed`` all the way. At 3 cm/s to 2.5 cm, plug-in's seeds 3 and 4 jammed (of 1-4); at 2 cm/s
+    to 4 cm all four went home and unplug's seeds 1-4 grasped as at 1 cm/s."""
+    slow_standoff: float = 0.04
     """Where the stroke slows to ``stroke_speed``: this far before the final pose [m] (the blades meet the
-    receptacle's face about 16 mm before it, the jaws' pads reach the plug's sides about 20 mm before)."""
+    receptacle's face about 16 mm before it)."""
     press: float = 0.16
     """Plug-in: the stroke's command goes this far past full insertion [m], in truth (the estimate's pace
     set by the approach ratio): the soft robot's tip lags its command by about this much to push the few
