@@ -98,33 +98,37 @@ def wall_normal(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points
 
 
 def wall_plane(depth: np.ndarray, intrinsics: CameraIntrinsics, box, min_points: int = 200,
-               inlier: float = 1.5e-3, tries: int = 60):  # fmt: skip
+               inlier: float = 1.5e-3, tries: int = 60, step: int = 2):  # fmt: skip
     """(unit normal towards the camera, a point on the plane) [camera frame, m], as :func:`wall_normal`.
 
     The ring leaves out the box grown by 15 % (the raised receptacle's sides, seen obliquely, lie outside
     a tight box). The plane is the one most of the ring's points lie on, within ``inlier`` (a millimetre
     and a half: the depth's 1 mm steps and its noise at 0.3 m; growing with Z squared), found by RANSAC
     from ``tries`` samples and fitted to those points by least squares: a wall plate that fills only part
-    of the ring, 6-7 mm proud of the wall, tilted a fit of all its points by 2-3 degrees."""
+    of the ring, 6-7 mm proud of the wall, tilted a fit of all its points by 2-3 degrees. The ring's every
+    ``step``-th pixel each way is used (up to 300,000 pixels close up: a quarter of them fit the plane as
+    well), ``min_points`` counting the pixels they stand for."""
     h, w = depth.shape
-    _, _, z, points = _back_project(depth, intrinsics, _grow(box, 0.6, w, h), hole=_grow(box, 0.15, w, h))
-    if len(z) < min_points:
+    window, hole = _grow(box, 0.6, w, h), _grow(box, 0.15, w, h)
+    _, _, z, points = _back_project(depth, intrinsics, window, hole=hole, step=step)
+    if len(z) * step * step < min_points:
         return np.full(3, np.nan), np.full(3, np.nan)
-    plane = _dominant_plane(points, _threshold(inlier, z), tries, min_points)
+    plane = _dominant_plane(points, _threshold(inlier, z), tries, -(-min_points // (step * step)))
     return (plane[0], plane[1]) if plane else (np.full(3, np.nan), np.full(3, np.nan))
 
 
-def _back_project(depth: np.ndarray, intrinsics: CameraIntrinsics, window, hole=None):
+def _back_project(depth: np.ndarray, intrinsics: CameraIntrinsics, window, hole=None, step: int = 1):
     """The pixels with a depth in a window (x0, y0, x1, y1) of the depth image, less those in ``hole`` (a
-    window inside it), in the image's row order: their columns u and rows v [px], depths z [m] and points
-    in the camera frame [m] (N x 3)."""
+    window inside it), every ``step``-th each way from the window's corner, in the image's row order: their
+    columns u and rows v [px], depths z [m] and points in the camera frame [m] (N x 3)."""
     x0, y0, x1, y1 = window
     patch = depth[y0:y1, x0:x1]
     seen = patch > 0
     if hole is not None:
         seen[hole[1] - y0 : hole[3] - y0, hole[0] - x0 : hole[2] - x0] = False
+    patch, seen = patch[::step, ::step], seen[::step, ::step]
     v, u = np.nonzero(seen)
-    u, v, z = u + x0, v + y0, patch[seen].astype(float)
+    u, v, z = u * step + x0, v * step + y0, patch[seen].astype(float)
     points = np.empty((len(z), 3))
     points[:, 0] = (u - intrinsics.cx) / intrinsics.fx * z
     points[:, 1] = (v - intrinsics.cy) / intrinsics.fy * z
