@@ -75,7 +75,7 @@ class PlugTaskConfig:
     approach_speed: float = 0.0
     """The stroke's speed until the plan is ``slow_standoff`` before the final pose [m/s], servoed on the
     camera; 0: ``stroke_speed`` all the way."""
-    slow_standoff: float = 0.025
+    slow_standoff: float = 0.04
     """Where the stroke slows to ``stroke_speed`` [m]: before the blades meet the receptacle's face, or
     the jaws the plug."""
     press_speed: float = 0.0
