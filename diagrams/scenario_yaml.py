@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from diagrams.checks import one_line
@@ -19,5 +20,34 @@ def load_typed(schema, path: str | Path | None = None, text: str | None = None):
                 schema=schema, defaults=scenario, **{k: str(v) for k, v in kwargs.items()}
             )
         except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields and wrong types alike
-            raise ValueError(f"{option}: {one_line(e)}") from e
+            where = _failing_field(schema, scenario, path, text if option == "--scenario-text" else None)
+            raise ValueError(f"{option}: {where}{one_line(e)}") from e
     return scenario
+
+
+def _failing_field(schema, defaults, path, text) -> str:
+    """'FIELD: ' for the first field (dotted, as deep as it goes) whose value alone fails to load, so that
+    an error such as a float's parse names it; '' where none does alone (YAML syntax, say)."""
+    try:
+        data = yaml.safe_load(text if text is not None else Path(path).read_text())
+    except Exception:  # noqa: BLE001 - the loader's own message says what is wrong
+        return ""
+
+    def fails(tree) -> bool:
+        try:
+            yaml_load_typed(schema=schema, defaults=defaults, data=yaml.safe_dump(tree))
+        except Exception:  # noqa: BLE001
+            return True
+        return False
+
+    def search(value, nest) -> str:
+        if not isinstance(value, dict):
+            return ""
+        for key, item in value.items():
+            if fails(nest({key: item})):
+                deeper = search(item, lambda tree, key=key: nest({key: tree}))
+                return f"{key}.{deeper}" if deeper else f"{key}"
+        return ""
+
+    found = search(data, lambda tree: tree)
+    return f"{found}: " if found else ""

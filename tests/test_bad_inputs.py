@@ -81,8 +81,8 @@ BAD = [
         "slow_standoff = 0.0; allowed: 0.005 to 0.2 m",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{camera: {depth_stride: 3}}"],
-        "camera.depth_stride = 3; allowed: 1 to 8, dividing the image's sides (640 x 480)",
+        ["plug", "--model", "/etc/hostname", "--scenario-text", "{camera: {fx: abc}}"],
+        "--scenario-text: camera.fx: could not convert string to float: 'abc'",
     ),
     (["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {clearance: .nan}}"], "nan"),
     (
