@@ -63,14 +63,18 @@ class D435iDepth(LeafSystem):
         self.DeclareStateOutputPort("depth_image", self._image)
         self.DeclareStateOutputPort("image_time", self._time)
 
-    def sensor_depth(self, z: np.ndarray, time: float) -> np.ndarray:
-        """What the camera reports for true depths ``z`` [m] at ``time`` (0 = no depth)."""
+    def sensor_depth(self, z: np.ndarray, time: float, out: np.ndarray | None = None) -> np.ndarray:
+        """What the camera reports for true depths ``z`` [m] at ``time`` (0 = no depth), written into
+        ``out`` (float32, z's shape, contiguous: an image's buffer) or a new array; returns it."""
         z = np.asarray(z, np.float32)
         rng = np.random.default_rng([self._seed, int(round(time * 1e6))])
         noise = rng.standard_normal(z.shape, dtype=np.float32)
-        out = np.empty(z.shape, np.float32)
+        out = np.empty(z.shape, np.float32) if out is None else out
+        flat = out.reshape(-1)
+        if not (out.shape == z.shape and out.dtype == np.float32 and np.shares_memory(flat, out)):
+            raise ValueError(f"out: {out.shape} {out.dtype}; allowed: contiguous float32 of shape {z.shape}")
         low, high = self._range
-        _reading(z.reshape(-1), noise.reshape(-1), low, high, self._k, self._step, out.reshape(-1))
+        _reading(z.reshape(-1), noise.reshape(-1), low, high, self._k, self._step, flat)
         return out
 
     def _update(self, context, state) -> None:
@@ -78,7 +82,7 @@ class D435iDepth(LeafSystem):
             return
         rendered = self._input.Eval(context)
         out = ImageDepth32F(rendered.width(), rendered.height())
-        out.mutable_data[:, :, 0] = self.sensor_depth(rendered.data[:, :, 0], context.get_time())
+        self.sensor_depth(rendered.data[:, :, 0], context.get_time(), out=out.mutable_data[:, :, 0])
         state.get_mutable_abstract_state(self._image).set_value(out)
         state.get_mutable_discrete_state(self._time).SetFromVector([context.get_time()])
 

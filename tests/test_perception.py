@@ -367,7 +367,12 @@ def test_the_d435i_depth_reading_is_the_formula_on_float32_arrays():
             expected = np.where(valid, expected, np.float32(0))
             reading = camera.sensor_depth(z, t)
             assert reading.dtype == np.float32 and np.array_equal(reading, expected)
+            buffer = np.full((48, 64, 1), -1.0, np.float32)  # an image's buffer, written in place
+            assert np.array_equal(camera.sensor_depth(z, t, out=buffer[:, :, 0]), expected)
+            assert np.array_equal(buffer[:, :, 0], expected)
             assert reading[0, 0] > 0 and reading[0, 1] > 0 and not reading[0, 2:4].any()
+    with pytest.raises(ValueError, match="allowed: contiguous float32"):
+        camera.sensor_depth(z, 0.0, out=np.zeros((64, 48), np.float32).T)  # writes would be lost
 
 
 def test_the_depth_stream_is_aligned_with_the_colour_stream():
