@@ -10,10 +10,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
 from ckm_drake.kinematics import arc_to_bending_config, forward_kinematics
-from ckm_drake.params import RobotParams
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.resolved_rates import Task
 from ckm_drake.servo import CameraIntrinsics, FeatureMeasurement, Gain, IbvsLaw
-from ckm_drake.velocity_sim import PAPER_START_Q
 from systems.arc_forward_kinematics import ArcForwardKinematics
 from systems.cable_mapper import CableMapper
 from systems.camera_twist_to_base import CameraTwistToBase

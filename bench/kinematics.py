@@ -10,9 +10,8 @@ import numpy as np
 from _timing import median_seconds
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics, tool_jacobian
-from ckm_drake.params import RobotParams
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.resolved_rates import ResolvedRateConfig, ResolvedRates, Task
-from ckm_drake.velocity_sim import PAPER_START_Q
 
 
 def median_us(f, repeats: int = 2000) -> float:

@@ -12,9 +12,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ckm_drake.cables import robot_cable_lengths, slider_displacements
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, to_local
-from ckm_drake.params import RobotParams
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.plant import PlantParams
-from ckm_drake.velocity_sim import PAPER_START_Q
 from diagrams.stations.sim import add_sim_station
 
 ROBOT = RobotParams()
@@ -42,7 +41,7 @@ def tendon_rtf(time_step: float, duration: float = 5.0) -> float:
 def kinematic_updates_per_second(n: int = 2000) -> float:
     diagram, simulator, context = build(mode="kinematic")
     port = diagram.GetInputPort("robot.bending_command")
-    out = diagram.GetOutputPort("robot.X_WT")
+    out = diagram.GetOutputPort("truth.X_WT")  # the kinematic station has no estimate
     t = time.perf_counter()
     for k in range(n):
         port.FixValue(context, U * np.sin(k / n))

@@ -15,9 +15,8 @@ from pathlib import Path
 
 from _profile import ACTUATION, print_parts, profile_parts
 
-from diagrams.cli import DEFAULT_MODEL
 from diagrams.experiments.plug.experiment import load_model, run_trial
-from diagrams.experiments.plug.scenario import load_scenario
+from diagrams.experiments.plug.scenario import DEFAULT_MODEL, load_scenario
 
 PARTS = {
     "rendering": ["camera_sampler.py", "d435i_depth.py"],

@@ -118,6 +118,9 @@ class ToolParams:
 
 TOOL_NAMES = ("laser", "camera", "gripper")
 
+PAPER_START_Q = np.array([0.0, 3.0, 0.170, np.pi / 2, 2.0, 0.170, np.pi / 2, 1.0, 0.170])
+"""The start configuration of the paper's section 3.2 in SI: [phi, kappa [1/m], l [m]] per module."""
+
 
 @dataclasses.dataclass
 class RobotParams:

@@ -36,6 +36,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
+from ckm_drake.declared import param
 from ckm_drake.params import TOOL_NAMES, RobotParams
 
 
@@ -43,34 +44,34 @@ from ckm_drake.params import TOOL_NAMES, RobotParams
 class PlantParams:
     """Physical values of the simulated robot. All are assumed: the paper gives none of them."""
 
-    mode: str = "tendon"
+    mode: str = param("tendon", choices=("tendon", "kinematic"))
     """'tendon' (cable-driven dynamics) or 'kinematic' (joint positions from arc parameters)."""
-    time_step: float = 2e-3
+    time_step: float = param(2e-3, unit="s", range=(0.0001, 0.01))
     """Discrete step of the SAP solver [s]."""
     gravity: bool = True
-    spring_rate: float = 2000.0
+    spring_rate: float = param(2000.0, unit="N/m", range=(10.0, 1000000.0))
     """Axial rate of one compression spring between two plates [N/m]. Three springs at radius d_C give
     each universal-joint axis a bending stiffness of (3/2) k d_C^2 (1.2 N m/rad for 2 kN/m, 20 mm)."""
-    joint_damping: float = 0.1
+    joint_damping: float = param(0.1, unit="N m s/rad", range=(0.0001, 100.0))
     """Viscous damping of every revolute joint [N m s/rad] (field notes: >= 1e-4 keeps the chain stable);
     with the cable damping it settles a step in about 1 s, as friction in the spring sheaths would."""
-    cable_stiffness: float = 5.0e4
+    cable_stiffness: float = param(5.0e4, unit="N/m", range=(100.0, 10000000.0))
     """Axial stiffness of a steel cable with its routing [N/m] (about 0.5 mm wire over 0.5 m)."""
-    cable_damping: float = 1000.0
+    cable_damping: float = param(1000.0, unit="N s/m", range=(0.0, 100000.0))
     """Axial damping of a cable [N s/m] (friction in the brake housings and sheaths)."""
-    pretension: float = 30.0
+    pretension: float = param(30.0, unit="N", range=(0.0, 500.0))
     """Cable tension at the straight pose with the sliders at home [N]."""
-    slider_mass: float = 0.15
+    slider_mass: float = param(0.15, unit="kg", range=(0.001, 10.0))
     """Moving mass of one sliding table [kg]."""
-    slider_kp: float = 1.0e6
+    slider_kp: float = param(1.0e6, unit="N/m", range=(1.0, 100000000.0))
     """Slider position gain [N/m]: lead-screw tables are nearly rigid (implicit PD in SAP, so stable)."""
-    slider_kd: float = 1000.0
+    slider_kd: float = param(1000.0, unit="N s/m", range=(0.0, 1000000.0))
     """Slider velocity gain [N s/m]."""
-    cross_mass: float = 0.003
+    cross_mass: float = param(0.003, unit="kg", range=(0.0001, 1.0))
     """Mass of a universal joint's cross [kg]."""
-    payload_mass: float = 0.030
+    payload_mass: float = param(0.030, unit="kg", range=(0.0, 2.0))
     """The tools on the tip plate (a laser pointer, or a camera and a gripper) [kg]."""
-    payload_offset: float = 0.020
+    payload_offset: float = param(0.020, unit="m", range=(0.0, 0.2))
     """Height of the payload's centre of mass above the tip plate [m]."""
 
 

@@ -13,10 +13,13 @@ not learn one picture.
 """
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.geometry import Box, Convex, Cylinder
 from pydrake.math import RigidTransform, RotationMatrix
+
+from ckm_drake.declared import param
 
 BLADE_THICKNESS = 1.52e-3
 HOT_BLADE_WIDTH = 6.35e-3
@@ -30,27 +33,27 @@ LAYOUTS = ("single", "duplex", "strip")
 class SocketParams:
     """The receptacle's and plug's sizes and physics (NEMA 1-15; the clearances are assumed)."""
 
-    clearance: float = 0.35e-3
+    clearance: float = param(0.35e-3, unit="m", range=(0.0, 0.002))
     """Slot clearance on each side of a blade [m] (assumed)."""
-    slot_depth: float = 0.025
+    slot_depth: float = param(0.025, unit="m", range=(0.018, 0.05))
     """Depth of each slot behind the face [m]."""
-    receptacle_width: float = 0.035
-    receptacle_height: float = 0.040
+    receptacle_width: float = param(0.035, unit="m", range=(0.0, math.inf), open_lo=True)
+    receptacle_height: float = param(0.040, unit="m", range=(0.0, math.inf), open_lo=True)
     """The raised receptacle face around the two slots [m] (the 'socket' a detector finds)."""
     plug_body: list[float] = dataclasses.field(default_factory=lambda: [0.032, 0.022, 0.026])
     """Plug body width (x), height (y) and depth (z) [m]."""
-    cable_radius: float = 0.0035
-    cable_length: float = 0.06
-    plug_mass: float = 0.035
+    cable_radius: float = param(0.0035, unit="m", range=(0.0, math.inf), open_lo=True)
+    cable_length: float = param(0.06, unit="m", range=(0.0, math.inf), open_lo=True)
+    plug_mass: float = param(0.035, unit="kg", range=(0.001, 1.0))
     """Plug with its cable stub [kg]."""
-    friction: float = 0.3
+    friction: float = param(0.3, unit="", range=(0.0, 2.0))
     """Coulomb friction of blade on slot (plastic and brass)."""
-    blade_chamfer: float = 0.5e-3
+    blade_chamfer: float = param(0.5e-3, unit="m", range=(0.0, 0.0007))
     """The blade tips' long edges (across the thickness) are cut at 45 degrees by this much [m]..."""
-    blade_corner: float = 1.5e-3
+    blade_corner: float = param(1.5e-3, unit="m", range=(0.0, 0.003))
     """... and their corners (across the width) by this much [m] (assumed: a real blade's tip is rounded;
     0 and 0 give square tips, which meet the face flat)."""
-    contact_depth: float = 4e-3
+    contact_depth: float = param(4e-3, unit="m", range=(0.0, 0.012))
     """The receptacle's contacts start this far behind its face [m] (the face's thickness, assumed): the
     blades go in this far unheld, then the retention grips them."""
 

@@ -139,6 +139,7 @@ class YoloModel:
             self.backend = "onnxruntime"
             self._load_onnx()
             self.layout = layout or "v8"
+            self._check_onnx_classes()
         elif self.path.suffix == ".cfg":
             self.backend = "cv2.dnn"
             self._load_darknet(Path(weights) if weights else self.path.with_suffix(".weights"))
@@ -158,11 +159,26 @@ class YoloModel:
         shape = inp.shape
         if len(shape) != 4:
             raise ModelError(f"model {self.path} input has shape {shape}; expected (1, 3, size, size)")
+        if isinstance(shape[1], int) and shape[1] != 3:
+            raise ModelError(f"model {self.path} takes {shape[1]} input channels; allowed: 3 (RGB)")
         h, w = shape[2], shape[3]
         if isinstance(h, int) and isinstance(w, int) and (h, w) != (self.input_size, self.input_size):
             raise ModelError(
                 f"model {self.path} takes {h} x {w} inputs; input_size = {self.input_size} was asked for "
                 "(run a model at the size it was trained at)"
+            )
+
+    def _check_onnx_classes(self) -> None:
+        """The output's class rows (a static shape) match the class names it is used with."""
+        shape = self._session.get_outputs()[0].shape
+        width = {"v8": 4, "v5": 5}.get(self.layout)
+        axis = 1 if self.layout == "v8" else -1
+        if width is None or len(shape) != 3 or not isinstance(shape[axis], int):
+            return
+        if shape[axis] != width + len(self.class_names):
+            raise ModelError(
+                f"model {self.path} outputs {shape[axis] - width} classes; it is used with "
+                f"{len(self.class_names)} ({', '.join(self.class_names)})"
             )
 
     def _load_darknet(self, weights: Path) -> None:

@@ -1,16 +1,13 @@
 """Checks of the settings that every experiment shares: each raises ValueError with one line naming the
 field, its bad value and the allowed range, before any work starts."""
 
-import dataclasses
-import math
 import os
+import tempfile
 from pathlib import Path
 
-from ckm_drake.params import require_finite, validate_robot_params
-from ckm_drake.plant import PlantParams
+from ckm_drake import declared
+from ckm_drake.params import validate_robot_params
 from systems.sim_camera import SimCameraConfig
-
-PLANT_MODES = ("tendon", "kinematic")
 
 
 def one_line(error: Exception) -> str:
@@ -19,73 +16,14 @@ def one_line(error: Exception) -> str:
     return text or type(error).__name__
 
 
-def check_fields(
-    obj, prefix: str, *, positive=(), non_negative=(), ranges=None, choices=None, probabilities=()
-) -> None:
-    """Every number of ``obj`` (a dataclass) finite; the named fields > 0, >= 0, within their (lo, hi,
-    unit) range, in their choices, in [0, 1]."""
-    require_finite(prefix.rstrip(".") or type(obj).__name__, dataclasses.asdict(obj))
-    for name, (lo, hi, unit) in (ranges or {}).items():
-        check_range(f"{prefix}{name}", getattr(obj, name), lo, hi, unit)
-    for name in positive:
-        value = getattr(obj, name)
-        if not value > 0:
-            raise ValueError(f"{prefix}{name} = {value}; allowed: a finite number > 0")
-    for name in non_negative:
-        value = getattr(obj, name)
-        if not value >= 0:
-            raise ValueError(f"{prefix}{name} = {value}; allowed: a finite number >= 0")
-    for name in probabilities:
-        value = getattr(obj, name)
-        if not 0 <= value <= 1:
-            raise ValueError(f"{prefix}{name} = {value}; allowed: a probability in [0, 1]")
-    for name, allowed in (choices or {}).items():
-        value = getattr(obj, name)
-        if value not in allowed:
-            raise ValueError(f"{prefix}{name} = {value!r}; allowed: {', '.join(map(repr, allowed))}")
-
-
 def check_range(name: str, value, lo: float, hi: float, unit: str = "") -> None:
     """``lo <= value <= hi``, else ValueError naming ``name``, the value and the range [``unit``]."""
     if not lo <= value <= hi:
         raise ValueError(f"{name} = {value}; allowed: {lo:g} to {hi:g}{' ' + unit if unit else ''}")
 
 
-PLANT_RANGES = {  # what a tabletop cable-driven robot can physically have (and the SAP solver can step)
-    "time_step": (1e-4, 0.01, "s"),
-    "spring_rate": (10.0, 1e6, "N/m"),
-    "joint_damping": (1e-4, 100.0, "N m s/rad"),
-    "cable_stiffness": (100.0, 1e7, "N/m"),
-    "cable_damping": (0.0, 1e5, "N s/m"),
-    "pretension": (0.0, 500.0, "N"),
-    "slider_mass": (1e-3, 10.0, "kg"),
-    "slider_kp": (1.0, 1e8, "N/m"),
-    "slider_kd": (0.0, 1e6, "N s/m"),
-    "cross_mass": (1e-4, 1.0, "kg"),
-    "payload_mass": (0.0, 2.0, "kg"),
-    "payload_offset": (0.0, 0.2, "m"),
-}
-
-
-def check_plant(p: PlantParams) -> None:
-    check_fields(p, "plant.", ranges=PLANT_RANGES, choices={"mode": PLANT_MODES})
-
-
 def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
-    ranges = {
-        "width": (16, 1920, "px"),
-        "height": (16, 1200, "px"),
-        "fx": (10.0, 1e4, "px"),
-        "fy": (10.0, 1e4, "px"),
-        "fps": (1.0, 240.0, "Hz"),
-        "noise_std": (0.0, 100.0, "levels"),
-        "near": (1e-3, 1.0, "m"),
-        "far": (0.01, 100.0, "m"),
-        "depth_min_range": (0.0, 1.0, "m"),
-        "depth_max_range": (0.1, 20.0, "m"),
-        "depth_fx": (0.0, 1e4, "px (0: fx)"),
-    }
-    check_fields(c, prefix, ranges=ranges)
+    """What the camera's declared ranges cannot say alone."""
     if not c.depth_min_range < c.depth_max_range:
         raise ValueError(
             f"{prefix}depth_min_range = {c.depth_min_range}, depth_max_range = {c.depth_max_range}; "
@@ -105,15 +43,14 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
                 f"{prefix}render_window = {w}; allowed: [] or [x0, y0, x1, y1] px inside the "
                 f"{c.width} x {c.height} image, around the principal point ({c.cx}, {c.cy})"
             )
-    if not 0 <= c.seed < 2**32:
-        raise ValueError(f"{prefix}seed = {c.seed}; allowed: 0 to 2^32 - 1")
 
 
 def check_rig(s) -> None:
-    """What every experiment's scenario holds: its ``station``, ``robot``, ``plant`` and ``camera``."""
-    check_station(s.station)
+    """A scenario with a ``station``, ``robot``, ``plant`` and ``camera``: every declared field in its range
+    (``ckm_drake.declared``), then what the ranges cannot say alone."""
     validate_robot_params(s.robot)
-    check_plant(s.plant)
+    declared.check(s)
+    check_station(s.station)
     check_camera(s.camera)
 
 
@@ -121,11 +58,6 @@ def check_station(s) -> None:
     """The backend and, for the hardware ones, the port and camera: named, existing, openable."""
     from diagrams.stations import Backend
 
-    allowed = [b.value for b in Backend]
-    if s.backend not in allowed:
-        raise ValueError(f"station.backend = {s.backend!r}; allowed: {', '.join(map(repr, allowed))}")
-    if s.emulator not in ("python", "firmware"):
-        raise ValueError(f"station.emulator = {s.emulator!r}; allowed: 'python', 'firmware'")
     if s.backend == Backend.ROBOT:
         check_serial_port(s.port, "--port")
     if s.backend != Backend.SIMULATED:
@@ -173,11 +105,6 @@ def check_camera_source(source: str, option: str) -> None:
         )
 
 
-def check_positive(option: str, value: float, unit: str = "") -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{option} {value}; allowed: a finite number > 0{' ' + unit if unit else ''}")
-
-
 def existing_file(option: str, path: str | Path) -> Path:
     """An input file that exists and is a regular file."""
     p = Path(path)
@@ -215,9 +142,18 @@ def writable_file(option: str, path: str | Path) -> Path:
         raise ValueError(f"{option} '': allowed: a file path")
     p = Path(path)
     if p.is_dir():
-        raise ValueError(f"{option} {path}: is a folder; allowed: a file path")
+        raise ValueError(f"{option} {path}: is a folder; allowed: a regular file's path")
+    if (p.exists() or p.is_symlink()) and not p.is_file():
+        raise ValueError(
+            f"{option} {path}: not a regular file (a device, pipe or socket); allowed: a file path"
+        )
     parent = p.parent if str(p.parent) else Path(".")
     writable_dir(f"{option} {path}: its folder", parent)
     if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
         raise ValueError(f"{option} {path}: not writable")
+    try:  # what access() cannot tell (a virtual file system such as /proc): a file made and removed
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".ckm-probe-"):
+            pass
+    except OSError as e:
+        raise ValueError(f"{option} {path}: its folder takes no new file ({e.strerror})") from None
     return p

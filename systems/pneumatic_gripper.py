@@ -8,23 +8,25 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from ckm_drake.declared import param
+
 
 @dataclasses.dataclass
 class GripperParams:
     """The jaws and their valve (assumed: the paper gives no gripper data)."""
 
-    delay: float = 0.15
+    delay: float = param(0.15, unit="s", range=(0.0, 2.0))
     """Valve switch to jaws closed or open [s]."""
-    capture_lateral: float = 4e-3
+    capture_lateral: float = param(4e-3, unit="m", range=(0.0, 0.02))
     """Largest offset of the plug's grasp point across the jaws' axis that a closing still centres [m]."""
-    capture_axial: float = 6e-3
+    capture_axial: float = param(6e-3, unit="m", range=(0.0, 0.03))
     """Largest offset along the approach axis (the jaws' depth) [m]."""
-    capture_angle_deg: float = 8.0
+    capture_angle_deg: float = param(8.0, unit="deg", range=(0.0, 45.0))
     """Largest angle between the plug's grasp frame and the jaws' that a closing still squares [deg]."""
-    pad_stiffness: float = 1.0
+    pad_stiffness: float = param(1.0, unit="N m/rad", range=(0.0, 10.0))
     """The rubber pads' stiffness against the held plug turning about its grasp point [N m/rad] (assumed:
     about 1.7 degrees under the 0.03 N m that binds a blade in its slot)..."""
-    pad_damping: float = 2e-3
+    pad_damping: float = param(2e-3, unit="N m s/rad", range=(0.0, 0.01))
     """... and their damping [N m s/rad] (near critical for the plug's inertia)."""
 
 

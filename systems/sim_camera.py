@@ -20,6 +20,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
+from ckm_drake.declared import param
 from ckm_drake.servo import CameraIntrinsics
 from systems.camera_sampler import CameraSampler
 from systems.d435i_depth import D435iDepth
@@ -33,32 +34,32 @@ RENDERER = "ckm_vtk"
 class SimCameraConfig:
     """A simulated camera: D435i-like colour stream by default."""
 
-    width: int = 640
-    height: int = 480
-    fx: float = 615.0
-    fy: float = 615.0
+    width: int = param(640, unit="px", range=(16, 1920))
+    height: int = param(480, unit="px", range=(16, 1200))
+    fx: float = param(615.0, unit="px", range=(10.0, 10000.0))
+    fy: float = param(615.0, unit="px", range=(10.0, 10000.0))
     cx: float = 320.0
     cy: float = 240.0
     """Principal point in Drake's convention, where pixel (0, 0) spans [0, 1) x [0, 1)."""
-    fps: float = 30.0
-    noise_std: float = 0.0
+    fps: float = param(30.0, unit="Hz", range=(1.0, 240.0))
+    noise_std: float = param(0.0, unit="levels", range=(0.0, 100.0))
     """Gaussian pixel noise [intensity levels]."""
-    seed: int = 0
+    seed: int = param(0, unit="", range=(0, 4294967295))
     parent_frame: str = "world"
     """'world' (eye-to-hand) or a plant frame such as 'camera' on the tip (eye-in-hand)."""
     xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Position of the camera in its parent frame [m]."""
     rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Roll, pitch, yaw of the camera in its parent frame [deg]."""
-    near: float = 0.02
-    far: float = 5.0
+    near: float = param(0.02, unit="m", range=(0.001, 1.0))
+    far: float = param(5.0, unit="m", range=(0.01, 100.0))
     depth: bool = False
     """Also give the D435i's depth stream, aligned with colour (``systems/d435i_depth.py``)."""
-    depth_min_range: float = 0.28
+    depth_min_range: float = param(0.28, unit="m", range=(0.0, 1.0))
     """No depth closer than this [m]: the D435i's Min-Z at its full 1280 x 720 depth resolution (Intel quotes
     about 0.28 m; lower resolutions reach closer, about 0.17 m at 848 x 480)."""
-    depth_max_range: float = 3.0
-    depth_fx: float = 0.0
+    depth_max_range: float = param(3.0, unit="m", range=(0.1, 20.0))
+    depth_fx: float = param(0.0, unit="px", range=(0.0, 10000.0), note="0: fx")
     """Focal length of the depth stream before alignment [px], which sets its noise (0: the colour
     stream's fx); a D435i's depth at 848 x 480 has about 420, at 424 x 240 about 220."""
     render_window: list[float] = dataclasses.field(default_factory=list)

@@ -27,12 +27,15 @@ BAD = [
     (["ik", "--target", "nan,0,0.6"], "finite numbers"),
     (["ik", "--target", "0.1,0,0.6", "--axis", "0,0,0"], "--axis 0,0,0: allowed: a non-zero direction"),
     (["cables", "--q", "a,b"], "--q 'a,b': expected 9"),
-    (["velocity", "--dt", "0"], "argument --dt: 0; allowed: > 0"),
-    (["velocity", "--dt", "-1"], "argument --dt: -1; allowed: > 0"),
+    (["velocity", "--dt", "0"], "argument --dt: 0; allowed: 1e-05 to 0.1 s"),
+    (["velocity", "--dt", "-1"], "argument --dt: -1; allowed: 1e-05 to 0.1 s"),
     (["velocity", "--dt", "nan"], "argument --dt: nan; allowed: a finite number"),
     (["velocity", "--duration", "inf"], "argument --duration: inf; allowed: a finite number"),
-    (["velocity", "--dt", "0.5", "--duration", "0.4"], "--dt 0.5; allowed: 1e-05 to 0.1 s and shorter than"),
-    (["velocity", "--duration", "1000"], "--duration 1000.0; allowed: (0, 60] s"),
+    (
+        ["velocity", "--dt", "0.09", "--duration", "0.04"],
+        "dt = 0.09; allowed: shorter than duration (0.04 s)",
+    ),
+    (["velocity", "--duration", "1000"], "argument --duration: 1000; allowed: 0.001 to 60 s"),
     (["velocity", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
     (["show", "--duration", "-1"], "argument --duration: -1; allowed: > 0"),
     (["show", "--duration", "nan"], "argument --duration: nan; allowed: a finite number"),
@@ -46,52 +49,52 @@ BAD = [
         "--record /dev/null/x.html: its folder /dev/null: exists and is not",
     ),
     (["plug", "--task", "dance"], "argument --task: invalid choice: 'dance'"),
-    (["plug", "--model", "/etc/hostname", "--hardware"], "--hardware needs --port PATH"),
-    (["plug", "--model", "/etc/hostname", "--port", "emulator"], "--port and --camera go with --hardware"),
+    (["plug", "--hardware"], "--hardware needs --port PATH"),
+    (["plug", "--port", "emulator"], "--port and --camera go with --hardware"),
     (["plug", "--trials", "0"], "argument --trials: 0; allowed: 1-1000"),
     (["plug", "--jobs", "0"], "argument --jobs: 0; allowed: 1-64"),
     (["plug", "--model", "/no/model.onnx"], "--model /no/model.onnx: no such file"),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{retention_force: -1}"],
+        ["plug", "--scenario-text", "{retention_force: -1}"],
         "retention_force = -1.0",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{gripper: {pad_stiffness: -1}}"],
+        ["plug", "--scenario-text", "{gripper: {pad_stiffness: -1}}"],
         "gripper.pad_stiffness = -1.0",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {contact_depth: 0.02}}"],
+        ["plug", "--scenario-text", "{socket: {contact_depth: 0.02}}"],
         "socket.contact_depth = 0.02",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket_xyz: [5, 0, 0.5]}"],
+        ["plug", "--scenario-text", "{socket_xyz: [5, 0, 0.5]}"],
         "socket_xyz x = 5.0",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{camera: {depth: false}}"],
+        ["plug", "--scenario-text", "{camera: {depth: false}}"],
         "camera.depth = false",
     ),
-    (["plug", "--model", "/etc/hostname", "--scenario-text", "{gripper: {delay: 9}}"], "gripper.delay = 9.0"),
+    (["plug", "--scenario-text", "{gripper: {delay: 9}}"], "gripper.delay = 9.0"),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{approach_speed: 0.5}"],
-        "approach_speed = 0.5; allowed: 0 (the stroke_speed) or 0.001 to 0.1 m/s",
+        ["plug", "--scenario-text", "{approach_speed: 0.5}"],
+        "approach_speed = 0.5; allowed: 0 to 0.1 m/s (0: stroke_speed)",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{slow_standoff: 0}"],
+        ["plug", "--scenario-text", "{slow_standoff: 0}"],
         "slow_standoff = 0.0; allowed: 0.005 to 0.2 m",
     ),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{camera: {fx: abc}}"],
+        ["plug", "--scenario-text", "{camera: {fx: abc}}"],
         "--scenario-text: camera.fx: could not convert string to float: 'abc'",
     ),
-    (["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {clearance: .nan}}"], "nan"),
+    (["plug", "--scenario-text", "{socket: {clearance: .nan}}"], "nan"),
     (
-        ["plug", "--model", "/etc/hostname", "--scenario-text", "{socket: {blade_chamfer: 0.001}}"],
+        ["plug", "--scenario-text", "{socket: {blade_chamfer: 0.001}}"],
         "socket.blade_chamfer = 0.001",
     ),
-    (["plug", "--model", "/etc/hostname", "--scenario-text", "{standof: 1}"], "--scenario-text"),
+    (["plug", "--scenario-text", "{standof: 1}"], "--scenario-text"),
     (
-        ["plug", "--model", "/etc/hostname", "--out", "/dev/null"],
+        ["plug", "--out", "/dev/null"],
         "--out /dev/null: exists and is not a folder",
     ),
     (["heart", "--points", "50"], "--points 50; allowed: 42, 82, 162, 322"),
@@ -109,7 +112,7 @@ BAD = [
     (["heart", "--scenario-text", "{gain: .nan}"], "gain = nan; allowed: a finite number"),
     (
         ["heart", "--scenario-text", "{heart_duration: .inf}"],
-        "heart_duration = inf; allowed: a finite number",
+        "heart_duration = inf; allowed: 0.1 to 600 s",
     ),
     (
         ["heart", "--scenario-text", "{heart_duration: 0.001}"],
@@ -140,7 +143,7 @@ BAD = [
     ),
     (["heart", "--scenario-text", "{plant: {spring_rate: -5}}"], "plant.spring_rate = -5.0; allowed"),
     (["heart", "--scenario-text", "{control_rate: 5000}"], "control_rate = 5000.0 Hz; allowed: 1 Hz up to"),
-    (["heart", "--scenario-text", "{servo_rate: 0}"], "servo_rate = 0.0; allowed: a finite number > 0"),
+    (["heart", "--scenario-text", "{servo_rate: 0}"], "servo_rate = 0.0 Hz; allowed: 1 Hz up to"),
     (
         ["heart", "--scenario-text", "{controller: pid}"],
         "controller = 'pid'; allowed: 'planar_map', 'laser_ray'",
@@ -194,9 +197,9 @@ BAD = [
     (["heart", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
     (["heart", "--json", "/"], "--json /: is a folder"),
     (["heart", "--robot", "/no/such/robot.yaml"], "--robot /no/such/robot.yaml: no such file"),
-    (["emulate-teensy", "--drop", "2"], "argument --drop: 2; allowed: a probability in [0, 1]"),
-    (["emulate-teensy", "--corrupt", "-0.1"], "argument --corrupt: -0.1; allowed: a probability in [0, 1]"),
-    (["emulate-teensy", "--delay", "-1"], "argument --delay: -1; allowed: >= 0"),
+    (["emulate-teensy", "--drop", "2"], "argument --drop: 2; allowed: 0 to 1 (a probability)"),
+    (["emulate-teensy", "--corrupt", "-0.1"], "argument --corrupt: -0.1; allowed: 0 to 1 (a probability)"),
+    (["emulate-teensy", "--delay", "-1"], "argument --delay: -1; allowed: 0 to 1 s"),
     (["emulate-teensy", "--duration", "0"], "argument --duration: 0; allowed: > 0"),
     (["emulate-teensy", "--unplug-at", "nan"], "argument --unplug-at: nan; allowed: a finite number"),
     (["emulate-teensy", "--parent-pid", "0"], "argument --parent-pid: 0; allowed: 1-"),
@@ -206,7 +209,7 @@ BAD = [
     ),
     (["demo", "--jobs", "0"], "argument --jobs: 0; allowed: 1-64"),
     (["demo", "--out", "/dev/null"], "--out /dev/null: exists and is not a folder"),
-    (["velocity", "--dt", "1e-9"], "--dt 1e-09; allowed: 1e-05 to 0.1 s"),
+    (["velocity", "--dt", "1e-9"], "argument --dt: 1e-9; allowed: 1e-05 to 0.1 s"),
     (["heart", "--scenario-text", "{gain: 1e9}"], "gain = 1000000000.0; allowed: 0.001 to 30 1/s"),
     (["heart", "--scenario-text", "{posture_gain: -1}"], "posture_gain = -1.0; allowed: 0 to 100 1/s"),
     (
@@ -252,9 +255,12 @@ BAD = [
     (["heart", "--robot", "/etc"], "--robot /etc: is a folder"),
     (["heart", "--scenario", "/dev/null"], "--scenario /dev/null: not a regular file"),
     (["show", "--record", ""], "--record '': allowed: a file path"),
-    (["show", "--duration", "1e300"], "--duration 1e+300; allowed: up to 86400 s"),
-    (["campaign"], "the following arguments are required: experiment"),
-    (["campaign", "dance"], "argument experiment: invalid choice: 'dance'"),
+    (["show", "--duration", "1e300"], "argument --duration: 1e300; allowed: > 0 and up to 86400 s"),
+    (["campaign"], "the following arguments are required: EXPERIMENT"),
+    (
+        ["campaign", "dance"],
+        "argument EXPERIMENT: invalid choice: 'dance' (choose from 'heart', 'velocity', 'plug')",
+    ),
     (["campaign", "heart", "--sweep", "gain"], "--sweep 'gain'; allowed: FIELD=V1,V2,..."),
     (["campaign", "heart", "--sweep", "gain=3,,4"], "--sweep gain=3,,4: value ''; allowed: a number"),
     (["campaign", "heart", "--sweep", "gain=3,3"], "--sweep gain=3,3: each value once"),
@@ -266,14 +272,14 @@ BAD = [
         ["campaign", "plug", "--sweep", "plant.spring_rate=2000,1"],
         "--sweep plant.spring_rate=1: plant.spring_rate = 1.0; allowed: 10 to 1e+06 N/m",
     ),
-    (["campaign", "heart", "--task", "plugin"], "--task goes with plug; heart takes --points"),
-    (["campaign", "plug", "--points", "42"], "--points goes with heart; plug takes --task"),
+    (["campaign", "heart", "--task", "plugin"], "unrecognized arguments: --task plugin"),
+    (["campaign", "plug", "--points", "42"], "unrecognized arguments: --points 42"),
     (["campaign", "heart", "--points", "43"], "--points 43; allowed: 42, 82, 162, 322"),
     (["campaign", "heart", "--address", "10.0.0.1:6379"], "--address 10.0.0.1:6379: goes with --engine ray"),
     (["campaign", "heart", "--engine", "spark"], "argument --engine: invalid choice: 'spark'"),
     (["campaign", "heart", "--trials", "0"], "argument --trials: 0; allowed: 1-100000"),
-    (["campaign", "heart", "--meshcat"], "--meshcat: not in a campaign"),
-    (["campaign", "plug", "--hardware"], "--hardware: not in a campaign"),
+    (["campaign", "heart", "--meshcat"], "unrecognized arguments: --meshcat"),
+    (["campaign", "plug", "--hardware"], "unrecognized arguments: --hardware"),
     (
         ["campaign", "plug", "--scenario-text", "{station: {backend: emulator, camera: '0'}}"],
         "station.backend = 'emulator'; allowed: 'simulated' in a campaign",
@@ -335,7 +341,7 @@ def test_a_refused_run_keeps_the_previous_results(run_cli, tmp_path):
     assert status == 0, err
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     assert before["velocity_kinematics.json"]
-    for argv in (["--dt", "0"], ["--dt", "0.5", "--duration", "0.4"], ["--duration", "nan"]):
+    for argv in (["--dt", "0"], ["--dt", "0.09", "--duration", "0.04"], ["--duration", "nan"]):
         status, _, _ = run_cli("velocity", "--out", tmp_path, *argv)
         assert status == 2
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
@@ -348,7 +354,7 @@ def test_velocity_runs_past_the_straight_pose(run_cli, tmp_path):
     """The paper-form integration takes a module through kappa = 0 (phi flips) instead of failing."""
     status, out, err = run_cli("velocity", "--out", tmp_path, "--duration", "6", "--dt", "0.004", "--json")
     assert status == 0, err
-    runs = json.loads(out)["runs"]
+    runs = [r for d in json.loads(out)["results"].values() for r in d["runs"]]
     assert len(runs) == 6 and all(r["times_s"][-1] == pytest.approx(6.0) for r in runs)
 
 

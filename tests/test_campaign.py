@@ -2,6 +2,7 @@
 both engines: the same trials give the same results, a rerun skips what is finished, an error is recorded,
 a stop signal keeps every finished trial."""
 
+import csv
 import json
 import math
 import os
@@ -10,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from conftest import all_gone, descendants
 
@@ -92,9 +94,14 @@ def test_a_campaign_resumes_and_gives_the_same_trials_on_local_processes_and_on_
     first = _trials(local)
     assert len(first) == 4 and all(t["status"] == "done" for t in first.values())
     assert sorted(t["seed"] for t in first.values()) == [4, 4, 5, 5]
-    assert {t["metrics"]["frames"] for t in first.values()} and all(
-        0.5 < t["metrics"]["rmse"] < 20 for t in first.values()
-    )
+    for key, t in first.items():  # each trial's figures recomputed from its own CSV, frame by frame
+        with open(local / "trials" / f"{key}.csv") as f:
+            rows = [r for r in csv.DictReader(f) if 0 <= float(r["target_index"]) < 4 and float(r["valid"])]
+        e = np.array([[float(r["dot_x"]) - float(r["target_x"]), float(r["dot_y"]) - float(r["target_y"])]
+                      for r in rows])  # fmt: skip
+        assert t["metrics"]["frames"] == len(rows) > 20
+        assert t["metrics"]["rmse"] == pytest.approx(np.sqrt(np.mean(np.sum(e**2, 1))), rel=1e-9)
+        assert t["success"] == (t["metrics"]["rmse"] < 7.74)  # the paper's 42-point RMSE
     summary = json.loads((local / "campaign.json").read_text())
     assert summary["status"] == "complete" and summary["finished_trials"] == 4
     assert [g["trials"] for g in summary["groups"]] == [2, 2]

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from ckm_drake.velocity_sim import PAPER_START_Q
+from ckm_drake.params import PAPER_START_Q, RobotParams
 
 
 def ckm(*args):
@@ -34,8 +34,15 @@ def test_ik_then_fk_round_trip():
 def test_cables_json():
     r = ckm("cables", "--q", ",".join(str(v) for v in PAPER_START_Q), "--json")
     out = json.loads(r.stdout)
-    assert len(out["cable_lengths"]) == 9
-    np.testing.assert_allclose(np.mean(np.reshape(out["cable_lengths"], (3, 3)), axis=1), 0.17)
+    # eq. 9 written out: cable i of a module at angle b_i on the plates: l (1 - kappa d_C cos(b_i - phi))
+    expected = []
+    for i, module in enumerate(RobotParams().modules):
+        phi, kappa, length = PAPER_START_Q[3 * i : 3 * i + 3]
+        for b in np.radians(module.cable_angles_deg):
+            expected.append(length * (1 - kappa * module.cable_offset * np.cos(b - phi)))
+    np.testing.assert_allclose(out["cable_lengths"], expected, atol=1e-12)
+    # a slider pulls its cable in by what it is longer than straight (home offsets 0)
+    np.testing.assert_allclose(out["slider_displacements"], 0.17 - np.array(expected), atol=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -63,7 +70,7 @@ def test_velocity_writes_files(tmp_path):
     r = ckm("velocity", "--out", str(tmp_path), "--duration", "0.2", "--dt", "0.004", "--json")
     assert r.returncode == 0, r.stderr
     payload = json.loads(r.stdout)
-    assert len(payload["runs"]) == 6
+    assert len([r for d in payload["results"].values() for r in d["runs"]]) == 6
     for name in ("velocity_kinematics.json", "velocity_kinematics.csv", "velocity_kinematics.png"):
         assert (tmp_path / name).stat().st_size > 0
 

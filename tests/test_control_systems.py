@@ -8,11 +8,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from ckm_drake.cables import robot_cable_lengths, slider_displacements
-from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics, to_local
-from ckm_drake.params import RobotParams
+from ckm_drake.kinematics import (
+    Coordinates,
+    arc_to_bending_config,
+    forward_kinematics,
+    to_local,
+    tool_jacobian,
+)
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.resolved_rates import Task
 from ckm_drake.servo import CameraIntrinsics, FeatureMeasurement, Gain, IbvsLaw, ImageToRobotMap
-from ckm_drake.velocity_sim import PAPER_START_Q
 from systems.cable_mapper import CableMapper
 from systems.camera_twist_to_base import CameraTwistToBase
 from systems.eye_to_hand_servo import EyeToHandServo
@@ -290,3 +295,20 @@ def test_velocity_kinematics_leaves_the_config_it_is_given_alone():
     assert vk.GetInputPort("task_velocity").size() == 3  # the task asked for: position, 3 rows
     again = VelocityKinematics(ROBOT, np.zeros(6), task=Task.PAPER, config=config)
     assert again.GetInputPort("task_velocity").size() == 5
+
+
+def test_the_posture_term_pulls_towards_q_rest_in_the_null_space_only():
+    """With no task velocity, one step is q_dot = -k (I - J+ J)(q - q_rest): it does not move the task, and
+    it closes the distance to q_rest at the rate the null-space projection of the pull gives."""
+    u0 = arc_to_bending_config(ROBOT, PAPER_START_Q)
+    k, dt = 2.0, 0.01
+    vk = VelocityKinematics(ROBOT, u0, task=Task.POSITION, period=dt, posture_gain=k, q_rest=np.zeros(6))
+    ctx = vk.CreateDefaultContext()
+    vk.GetInputPort("task_velocity").FixValue(ctx, [0.0, 0.0, 0.0])
+    update(vk, ctx)
+    q_dot = vk.GetOutputPort("configuration_rates").Eval(ctx)
+    J = tool_jacobian(ROBOT, u0, Coordinates.BENDING)[1][:3]
+    N = np.eye(6) - np.linalg.pinv(J) @ J
+    np.testing.assert_allclose(J @ q_dot, 0.0, atol=1e-9)  # the tip holds still
+    np.testing.assert_allclose(q_dot, -k * N @ u0, atol=1e-8)
+    assert q_dot @ u0 < -0.1 * k * np.linalg.norm(N @ u0) ** 2  # towards q_rest = 0, not away

@@ -18,8 +18,14 @@ from ckm_drake.socket_plug import (
     receptacle_parts,
 )
 from ckm_drake.yolo_stand_in import write_known_boxes_onnx
-from diagrams.dataset import DatasetConfig, boxes_from_labels, build_scene, render, write_dataset
-from diagrams.detector_eval import average_precision, evaluate, iou
+from diagrams.experiments.detector.dataset import (
+    DatasetConfig,
+    boxes_from_labels,
+    build_scene,
+    render,
+    write_dataset,
+)
+from diagrams.experiments.detector.evaluation import average_precision, evaluate, iou
 
 
 def _extent(part):
@@ -158,7 +164,7 @@ def test_evaluation_through_the_runtime_on_known_boxes(tmp_path):
         ),
         (
             ["detector", "eval", "--data", ".", "--threshold", "2"],
-            "argument --threshold: 2; allowed: a probability",
+            "argument --threshold: 2; allowed: 0 to 1 (a probability)",
         ),
         (["detector", "train"], "argument action: invalid choice: 'train'"),
         (
@@ -198,7 +204,7 @@ def test_shipped_detector_finds_a_rendered_socket(tmp_path):
 
     from ckm_drake.images import rgb_to_image
     from ckm_drake.yolo import YoloModel
-    from diagrams.cli import DEFAULT_MODEL
+    from diagrams.experiments.plug.scenario import DEFAULT_MODEL
     from systems.yolo_detector import YoloDetector
 
     if not DEFAULT_MODEL.exists():
@@ -229,8 +235,8 @@ def test_shipped_detector_finds_a_rendered_socket(tmp_path):
 
 
 def test_the_shipped_model_is_the_one_its_metadata_describes():
-    from diagrams.cli import DEFAULT_MODEL
-    from diagrams.detector_training import sha256
+    from diagrams.experiments.detector.training import sha256
+    from diagrams.experiments.plug.scenario import DEFAULT_MODEL
 
     meta = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())
     assert sha256(DEFAULT_MODEL) == meta["onnx_sha256"]

@@ -17,7 +17,7 @@ from ckm_drake.kinematics import (
     plate_poses,
     tool_jacobian,
 )
-from ckm_drake.velocity_sim import PAPER_START_Q
+from ckm_drake.params import PAPER_START_Q
 
 bend = st.floats(-5.0, 5.0)  # curvature components [1/m]; |theta| up to about 70 degrees
 bending_configs = st.lists(bend, min_size=6, max_size=6).map(np.array)

@@ -10,9 +10,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import ImageRgba8U
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics
-from ckm_drake.params import RobotParams
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.plant import PlantParams, add_ckm_plant, bending_joint_angles
-from ckm_drake.velocity_sim import PAPER_START_Q
 from systems.arc_forward_kinematics import ArcForwardKinematics
 from systems.bending_to_joint_positions import BendingToJointPositions
 from systems.cable_mapper import CableMapper

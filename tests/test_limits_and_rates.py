@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from ckm_drake.arc import UnreachableError
 from ckm_drake.kinematics import Coordinates, forward_kinematics, tool_jacobian
 from ckm_drake.limits import LimitError, Limits, validate_config
-from ckm_drake.params import RobotParams
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.resolved_rates import (
     ResolvedRateConfig,
     ResolvedRates,
@@ -16,7 +16,7 @@ from ckm_drake.resolved_rates import (
     damped_pseudoinverse,
     inverse_kinematics,
 )
-from ckm_drake.velocity_sim import PAPER_START_Q, run_velocity_kinematics
+from diagrams.experiments.velocity.simulation import run_velocity_kinematics
 
 
 def test_bending_over_90_degrees_is_rejected(params):
@@ -150,3 +150,58 @@ def test_geometric_rates_reproduce_twist(params):
     twist = np.array([0.01, 0.0, -0.005, 0.02, -0.01, 0.0])
     q_dot, *_ = rr.rates(J, twist)
     np.testing.assert_allclose(J @ q_dot, twist, atol=1e-9)
+
+
+def _long_travel_robot() -> RobotParams:
+    """Springs with 60 mm of travel: the 90-degree bending disc, not the cables, is what binds."""
+    from ckm_drake.params import validate_robot_params
+
+    p = RobotParams()
+    p.limits.spring_travel = 0.06
+    validate_robot_params(p)
+    return p
+
+
+def test_the_limits_along_a_step_are_their_values_on_it_with_the_bending_disc_binding():
+    p = _long_travel_robot()
+    lim = Limits(p, Coordinates.BENDING)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q, dq = rng.uniform(-6, 6, 6), rng.uniform(-8, 8, 6)
+        c0, c1, c2 = lim.along(q, dq)
+        for s in (0.0, 0.3, 1.0):
+            np.testing.assert_allclose(c0 + s * (c1 + s * c2), lim.flat_values(q + s * dq), atol=1e-12)
+    theta = np.linalg.norm(np.array([5.0, 5.0]) * 0.17)
+    assert lim.flat_values(np.array([5.0, 5.0, 0, 0, 0, 0]))[0] == pytest.approx(theta**2 - (np.pi / 2) ** 2)
+
+
+def test_steps_stop_on_the_bending_disc_of_a_robot_with_long_spring_travel():
+    p = _long_travel_robot()
+    rr = ResolvedRates(p, Coordinates.BENDING, ResolvedRateConfig(task=Task.POSITION))
+    u = np.array([3.0, 1.0, -3.0, -1.0, 3.0, 1.0])
+    saturated, names = 0, set()
+    for _ in range(600):  # the tip held, the null space pulled to ever more bending: the disc stops it
+        step = rr.step(u, np.zeros(3), 0.01, secondary=2.0 * u)
+        u, saturated = step.q_next, saturated + step.saturated
+        names |= set(step.active_limits)
+        assert rr.limits.is_feasible(u, tol=1e-9)
+    theta = [np.linalg.norm(u[2 * i : 2 * i + 2]) * 0.17 for i in range(3)]
+    assert max(theta) <= np.pi / 2 + 1e-9
+    assert max(theta) == pytest.approx(np.pi / 2, rel=0.01) and saturated > 0  # it reached the disc ...
+    assert any("bending angle" in n for n in names)  # ... and held on it, not on a cable
+
+
+def test_a_module_on_the_bending_disc_slides_round_it_without_leaving_it():
+    """Pulled outwards and round, a module on the 90-degree disc stays on it (to 0.1 %) and never outside,
+    while it turns round it."""
+    p = _long_travel_robot()
+    rr = ResolvedRates(p, Coordinates.BENDING, ResolvedRateConfig(task=Task.POSITION))
+    u = np.array([np.pi / 2 / 0.17, 0.0, 1.0, 0.5, -1.0, 0.5])
+    for _ in range(200):
+        a = u[:2]
+        pull = np.zeros(6)
+        pull[:2] = 2.0 * a + 20.0 * np.array([-a[1], a[0]])  # outwards, and ten times as much round
+        u = rr.step(u, np.zeros(3), 0.01, secondary=pull).q_next
+        theta = np.linalg.norm(u[:2]) * 0.17
+        assert np.pi / 2 * (1 - 1e-3) <= theta <= np.pi / 2 + 1e-9
+    assert np.degrees(np.arctan2(u[1], u[0])) > 2.0  # it slid round the disc, held on it

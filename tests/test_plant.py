@@ -14,9 +14,8 @@ from ckm_drake.kinematics import (
     module_base_poses,
     to_local,
 )
-from ckm_drake.params import RobotParams
+from ckm_drake.params import PAPER_START_Q, RobotParams
 from ckm_drake.plant import PlantParams, add_ckm_plant, bending_from_joint_angles, bending_joint_angles
-from ckm_drake.velocity_sim import PAPER_START_Q
 from diagrams.stations.sim import add_sim_station
 
 ROBOT = RobotParams()

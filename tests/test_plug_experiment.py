@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ckm_drake.plug_task import Phase
-from diagrams.cli import DEFAULT_MODEL
+from diagrams.experiments.plug.scenario import DEFAULT_MODEL
 
 REASONS = {"", "missed grasp", "jam", "drop", "lost detection"}
 

@@ -8,7 +8,13 @@ from pydrake.math import RigidTransform
 from ckm_drake.socket_plug import SocketLook
 from ckm_drake.tool_mask import distance_to
 from ckm_drake.tracking_point import find_slots
-from diagrams.dataset import DatasetConfig, _look_at, boxes_from_labels, build_scene, render
+from diagrams.experiments.detector.dataset import (
+    DatasetConfig,
+    _look_at,
+    boxes_from_labels,
+    build_scene,
+    render,
+)
 
 WHITE = SocketLook(layout="single", plate_rgba=[0.93, 0.91, 0.85, 1], receptacle_rgba=[0.95, 0.93, 0.88, 1])
 

@@ -11,8 +11,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from diagrams.checks import one_line
-
-EXPERIMENTS = ("heart", "plug")
+from diagrams.experiments import registry
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,7 +31,7 @@ class TrialSpec:
     variant: dict
     """The swept fields' values of this trial's scenario ({} without sweeps)."""
     case: dict
-    """What varies within a variant besides the seed: {'points': 42} or {'task': 'plugin'}."""
+    """What varies within a variant besides the seed (the experiment's cases): {'points': 42}, say."""
     seed: int
     scenario: object
 
@@ -101,8 +100,7 @@ def make_plan(experiment: str, base, validate, sweeps: list[Sweep], cases: list[
     """Every trial of the campaign: the product of the sweeps' values, then the cases, then ``trials``
     seeds (``seed``, ``seed + 1``, ...: the same seeds for every variant, so variants differ by their
     settings, not by their luck). Every variant is checked here, before any trial runs."""
-    if experiment not in EXPERIMENTS:
-        raise ValueError(f"experiment {experiment!r}; allowed: {', '.join(EXPERIMENTS)}")
+    registry.get(experiment)  # a known experiment
     fields = [s.field for s in sweeps]
     if len(set(fields)) != len(fields):
         raise ValueError(f"--sweep {', '.join(fields)}: each field once")

@@ -6,13 +6,16 @@ import sys
 import time
 from pathlib import Path
 
-from diagrams import runner
+from pydrake.common.yaml import yaml_dump_typed
+
+from diagrams import outputs, runner
 from diagrams.campaign import engines, summary
 from diagrams.campaign.plan import TrialSpec
 from diagrams.campaign.store import TrialStore
-from diagrams.campaign.trials import HEART_SUCCESS, error_record, run_spec
-
-SUCCESS_MEANS = {"heart": HEART_SUCCESS, "plug": "the task done, judged from the plant's end state"}
+from diagrams.campaign.trials import error_record, run_spec
+from diagrams.checks import one_line
+from diagrams.experiments import registry
+from diagrams.signals import stop_in
 
 
 class CampaignProgress:
@@ -44,11 +47,16 @@ class CampaignProgress:
 
 def run_campaign(specs: list[TrialSpec], out_dir: str | Path, *, engine: str = "local", jobs: int = 2,
                  address: str | None = None, json_path=None, plan: dict | None = None,
-                 prepared: dict | None = None, quiet: bool = False) -> tuple[dict, str]:  # fmt: skip
-    """Runs every trial of ``specs`` that ``out_dir`` does not hold finished, each handed ``prepared`` (what
-    the driver solved for the workers: the plug's starts); returns (payload, text)."""
+                 quiet: bool = False) -> tuple[dict, str]:  # fmt: skip
+    """Runs every trial of ``specs`` that ``out_dir`` does not hold finished, each handed what the driver
+    prepared once for its scenario (the experiment's ``prepare``); returns (payload, text). The folder is
+    held for the campaign: a second campaign on it is refused."""
     out = Path(out_dir).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    with outputs.hold(out):
+        return _run(specs, out, engine, jobs, address, json_path, plan, quiet)
+
+
+def _run(specs, out: Path, engine, jobs, address, json_path, plan, quiet):
     experiment = specs[0].experiment
     store = TrialStore(out)
     finished = store.finished(s.key for s in specs)
@@ -65,8 +73,16 @@ def run_campaign(specs: list[TrialSpec], out_dir: str | Path, *, engine: str = "
     progress = CampaignProgress(len(specs), len(finished), quiet)
     status = "failed"
     start = time.monotonic()
-    items = [(s, str(out), prepared or {}) for s in todo]
     try:
+        prepared, failed = _prepare(experiment, todo)
+        for spec in todo:  # a variant whose preparation failed: each of its trials ends in that error
+            if (message := failed.get(yaml_dump_typed(spec.scenario))) is not None:
+                record = error_record(spec, message)
+                store.put(record)
+                records[record["key"]] = record
+                progress.add(record)
+        todo = [s for s in todo if yaml_dump_typed(s.scenario) not in failed]
+        items = [(s, str(out), prepared[yaml_dump_typed(s.scenario)]) for s in todo]
         if not todo:
             results = []  # nothing to run: no engine started
         elif engine == "ray":
@@ -88,10 +104,27 @@ def run_campaign(specs: list[TrialSpec], out_dir: str | Path, *, engine: str = "
         payload = _write_summary(specs, records, out, json_path, plan, status, engine,
                                  skipped=len(finished), wall=time.monotonic() - start)  # fmt: skip
     groups = payload["groups"]
-    text = summary.format_table(experiment, groups, SUCCESS_MEANS[experiment])
+    text = summary.format_table(experiment, groups, registry.get(experiment).success_means)
     files = f"wrote {payload['json']}, summary.csv, trials.csv"
     files += ", campaign.png" if payload["plot"] else ""
     return payload, f"{text}\n{files} and trials/ in {out}"
+
+
+def _prepare(experiment: str, specs) -> tuple[dict, dict]:
+    """The experiment's preparation once per scenario variant, in the driver: ({variant: prepared},
+    {variant: the error of one that failed})."""
+    prepared, failed = {}, {}
+    for spec in specs:
+        key = yaml_dump_typed(spec.scenario)
+        if key in prepared or key in failed:
+            continue
+        try:
+            prepared[key] = registry.get(experiment).prepare(spec.scenario)
+        except Exception as e:  # noqa: BLE001 - the variant's trials carry the error, the others run
+            if (stopped := stop_in(e)) is not None:
+                raise stopped from None
+            failed[key] = f"preparation: {type(e).__name__}: {one_line(e)}"
+    return prepared, failed
 
 
 def _write_summary(specs, records, out: Path, json_path, plan, status, engine, *, skipped, wall) -> dict:
@@ -109,7 +142,7 @@ def _write_summary(specs, records, out: Path, json_path, plan, status, engine, *
         "error_trials": sum(1 for r in ordered if r["status"] == "error"),
         "skipped_trials": skipped,
         "wall_s": wall,
-        "success_means": SUCCESS_MEANS[experiment],
+        "success_means": registry.get(experiment).success_means,
         "groups": groups,
         "trials": ordered,
         "json": str(json_file),

@@ -8,12 +8,12 @@ from collections import Counter
 from pathlib import Path
 
 from ckm_drake.stats import time_summary, wilson_interval
+from diagrams.experiments import registry
 
-METRICS = {
-    "heart": ["rmse", "true_rmse", "max_x", "max_y", "estimate_error.tip_rms_mm", "real_time_factor"],
-    "plug": ["time_s", "max_insertion_mm", "estimate_error.tip_rms_mm", "real_time_factor"],
-}
-"""The metrics summarized per group (a plug trial's time only where it succeeded)."""
+
+def _metrics(experiment: str) -> list[str]:
+    """The metrics summarized per group (the experiment's ``campaign_metrics``)."""
+    return list(registry.get(experiment).campaign_metrics)
 
 
 def _label(mapping: dict) -> str:
@@ -30,7 +30,7 @@ def summarize(experiment: str, records: list[dict]) -> list[dict]:
         done = [r for r in rs if r["status"] == "done"]
         successes = sum(1 for r in done if r["success"])
         metrics = {}
-        for name in METRICS[experiment]:
+        for name in _metrics(experiment):
             values = [r["metrics"].get(name) for r in done]
             values = [v for v in values if isinstance(v, int | float) and math.isfinite(v)]
             metrics[name] = time_summary(values)
@@ -61,7 +61,8 @@ def _mean(summary: dict) -> str:
 
 def format_table(experiment: str, groups: list[dict], success_means: str) -> str:
     """The summary as text: one row per group."""
-    names = METRICS[experiment][:3] + ["real_time_factor"]
+    metrics = _metrics(experiment)
+    names = metrics[:3] + [m for m in metrics[3:] if m == "real_time_factor"]
     header = ["sweep", "case", "success k/n [95 % Wilson]"] + [f"{n} (t95)" for n in names] + ["errors"]
     rows = []
     for g in groups:
@@ -123,7 +124,7 @@ def plot(path: Path, experiment: str, groups: list[dict], sweep_fields: list[str
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = ["success_rate", *METRICS[experiment]]
+    names = ["success_rate", *_metrics(experiment)]
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
     x_field = sweep_fields[0] if sweep_fields else None
     lines: dict = {}

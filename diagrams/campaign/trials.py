@@ -2,9 +2,9 @@
 flat record. An error inside the trial becomes a record with the error (never lost, never raised into the
 engine); a stop signal is not an error and goes on up.
 
-What a heart trial needs once per scenario (its calibration) and a plug trial once per process (the
-detector) is kept in this process for the trials after it: both are deterministic, so a trial's result does
-not depend on which trials its process ran before it.
+What a trial needs once per scenario (the heart's calibration, the plug's start) the driver prepared; what
+an experiment keeps per process (the plug's detector) is deterministic, so a trial's result does not depend
+on which trials its process ran before it.
 """
 
 import os
@@ -15,12 +15,9 @@ from pathlib import Path
 
 from diagrams.campaign.plan import TrialSpec
 from diagrams.checks import one_line
+from diagrams.experiments import registry
+from diagrams.experiments.base import Trial
 from diagrams.signals import stop_in
-
-_calibrations: dict = {}
-_models: dict = {}
-
-HEART_SUCCESS = "RMSE below the paper's for its point count"
 
 
 def _flat(metrics: dict, prefix: str = "") -> dict:
@@ -31,38 +28,6 @@ def _flat(metrics: dict, prefix: str = "") -> dict:
         elif value is None or isinstance(value, bool | int | float | str):
             out[f"{prefix}{name}"] = value
     return out
-
-
-def _heart(spec: TrialSpec, out_dir: Path, prepared: dict) -> tuple[bool, str, dict]:
-    from pydrake.common.yaml import yaml_dump_typed
-
-    from ckm_drake.heart import PAPER_TABLE4
-    from diagrams.experiments.heart.experiment import calibrate, run_once
-
-    scenario, points = spec.scenario, spec.case["points"]
-    key = yaml_dump_typed(scenario)
-    if key not in _calibrations:
-        _calibrations[key] = calibrate(scenario)
-    metrics, _ = run_once(scenario, points, _calibrations[key], seed=spec.seed, out_dir=out_dir, tag=spec.key)
-    success = metrics["rmse"] < PAPER_TABLE4[points]["rmse"]
-    return success, "" if success else "RMSE at or above the paper's", metrics
-
-
-def _plug(spec: TrialSpec, out_dir: Path, prepared: dict) -> tuple[bool, str, dict]:
-    from diagrams.cli import DEFAULT_MODEL
-    from diagrams.experiments.plug.experiment import adopt_starts, load_model, run_trial
-
-    adopt_starts(prepared)  # the starts the driver solved when it checked the plan
-    threshold = spec.scenario.detector_threshold
-    if threshold not in _models:
-        _models[threshold] = load_model(DEFAULT_MODEL, spec.scenario)
-    result, _ = run_trial(
-        spec.scenario, spec.case["task"], spec.seed, _models[threshold], out_dir=out_dir, tag=spec.key
-    )
-    return result.pop("success"), result.pop("reason"), result
-
-
-RUNNERS = {"heart": _heart, "plug": _plug}
 
 
 def base_record(spec: TrialSpec) -> dict:
@@ -102,7 +67,11 @@ def run_spec(args: tuple[TrialSpec, str, dict]) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     try:
-        success, reason, metrics = RUNNERS[spec.experiment](spec, out_dir, prepared)
+        experiment = registry.get(spec.experiment)
+        trial = Trial(spec.experiment, spec.scenario, spec.case, spec.seed, spec.key)
+        metrics = experiment.run_trial(trial, prepared, out_dir)
+        success, reason = experiment.judge(spec.case, metrics)
+        metrics = {k: v for k, v in metrics.items() if k not in ("success", "reason")}
     except Exception as e:  # noqa: BLE001 - any error is this trial's result, with where it came from
         if (stopped := stop_in(e)) is not None:  # a signal that landed inside a C extension: a stop
             raise stopped from None

@@ -15,6 +15,7 @@ import enum
 
 from pydrake.geometry import Meshcat
 
+from ckm_drake.declared import param
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
 from diagrams.stations.session import Hardware
@@ -31,7 +32,7 @@ class Backend(enum.StrEnum):
 class StationConfig:
     """Which station a scenario runs on."""
 
-    backend: str = "simulated"
+    backend: str = param("simulated", choices=("simulated", "emulator", "robot"))
     """'simulated', 'emulator' (dry run: the hardware station against a spawned Teensy emulator) or
     'robot'."""
     port: str = ""
@@ -39,7 +40,7 @@ class StationConfig:
     camera: str = ""
     """The real camera (backends 'emulator' and 'robot'): a device index, a video file, a stream URL or
     'realsense'."""
-    emulator: str = "python"
+    emulator: str = param("python", choices=("python", "firmware"))
     """Backend 'emulator': 'python' (hardware_interface/teensy_emulator.py) or 'firmware' (the firmware's
     C++ core built for the PC, firmware/host)."""
 

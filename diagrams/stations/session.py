@@ -46,6 +46,19 @@ class Hardware:
                 self.link.command(Command.DISABLE)
 
 
+def spawn_emulator(link_path: str, device: str) -> subprocess.Popen:
+    """A Teensy emulator behind the pty ``link_path`` that ends with this process: the Python one
+    (``hardware_interface.emulator_process``) or the firmware's core built for the PC."""
+    parent = ["--parent-pid", str(os.getpid())]
+    if device == "firmware":
+        from diagrams.firmware import firmware_device
+
+        argv = [str(firmware_device()), "--link", link_path, *parent]
+    else:
+        argv = [sys.executable, "-m", "hardware_interface.emulator_process", "--link", link_path, *parent]
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, text=True)
+
+
 @contextlib.contextmanager
 def hardware_session(port: str, camera: str, out_dir: str | Path, device: str = "python"):
     """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log. With ``port`` 'emulator',
@@ -58,22 +71,7 @@ def hardware_session(port: str, camera: str, out_dir: str | Path, device: str = 
     try:
         if port == "emulator":
             link_path = str((out / "teensy-emulator").resolve())
-            emulator = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "diagrams.cli",
-                    "emulate-teensy",
-                    "--link",
-                    link_path,
-                    "--parent-pid",
-                    str(os.getpid()),
-                    "--device",
-                    device,
-                ],
-                stdout=subprocess.PIPE,
-                text=True,
-            )
+            emulator = spawn_emulator(link_path, device)
             port = emulator.stdout.readline().strip()
             if not port:
                 raise RuntimeError("the Teensy emulator did not start")

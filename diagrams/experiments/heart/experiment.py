@@ -18,16 +18,15 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import DiagramBuilder
 
-from ckm_drake.heart import PAPER_TABLE4, POINT_COUNTS, centred_heart, tracking_metrics
+from ckm_drake.heart import centred_heart, tracking_metrics
 from ckm_drake.kinematics import Coordinates, bending_to_arc_config, forward_kinematics
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematics
 from ckm_drake.servo import FeatureMeasurement, Gain, ImageToRobotMap, fit_image_to_robot_map
 from diagrams import runner
-from diagrams.experiments.heart.report import average, format_table, plot_run, scenario_summary
 from diagrams.experiments.heart.scenario import HeartScenario
 from diagrams.experiments.heart.scene import screen_hides_below, screen_scene
 from diagrams.stations import make_station
-from diagrams.stations.session import Hardware, hardware_session
+from diagrams.stations.session import Hardware
 from systems.eye_to_hand_servo import EyeToHandServo
 from systems.heart_reference import HeartReference
 from systems.laser_dot_detector import LaserDotDetector
@@ -313,96 +312,3 @@ def heart_metrics(data: np.ndarray, columns: list[str], num_points: int) -> dict
         }
     )
     return metrics
-
-
-def _run_job(args) -> tuple[int, dict]:
-    scenario, n, image_map, seed, out, tag, record = args
-    metrics, data = run_once(scenario, n, image_map, seed=seed, out_dir=out, tag=tag, record=record)
-    if record:
-        plot_run(out / f"heart_{n}.png", data, n)
-    return n, metrics
-
-
-def run_heart(
-    scenario: HeartScenario,
-    point_counts,
-    runs: int,
-    seed: int,
-    out_dir: str | Path,
-    json_path: str | Path | None = None,
-    record: bool = True,
-    jobs: int = 2,
-    quiet: bool = False,
-):
-    """Calibrates, runs every point count ``runs`` times (``jobs`` processes in simulation, one after the
-    other on the robot), writes files. Returns (payload, table text).
-
-    Every run writes its CSV as it goes. The JSON is written at the end, also when a run fails or a signal
-    ends the command, with every finished run; one that finished none leaves an earlier JSON alone.
-    """
-    for n in point_counts:
-        if n not in POINT_COUNTS:
-            raise ValueError(f"--points {n}; allowed: {', '.join(map(str, sorted(POINT_COUNTS)))} (Table 4)")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    json_file = Path(json_path) if json_path else out / "heart.json"
-    progress = None if quiet else runner.Progress()
-    payload = {"experiment": "heart_tracking", "scenario": scenario_summary(scenario), "results": {}}
-    finished: dict[int, list] = {n: [] for n in point_counts}
-    total = len(point_counts) * runs
-    status = "failed"
-    with (
-        hardware_session(scenario.station.link_port, scenario.station.camera, out, scenario.station.emulator)
-        if scenario.station.on_hardware
-        else contextlib.nullcontext()
-    ) as hardware:
-        try:
-            image_map = calibrate(scenario, progress, hardware)
-            payload["calibration"] = {
-                "R": image_map.R.tolist(),
-                "T": image_map.T.tolist(),
-                "residual_rms_m": image_map.residual_rms,
-            }
-            work = [
-                (scenario, n, image_map, seed + k, out, f"heart_{n}_run{k + 1}", record and k == 0)
-                for n in point_counts
-                for k in range(runs)
-            ]
-            if hardware is not None:  # one robot: the runs take turns, recorded by nothing but the CSV
-                results = (
-                    (
-                        w[1],
-                        run_once(
-                            *w[:3], seed=w[3], out_dir=w[4], tag=w[5], progress=progress, hardware=hardware
-                        )[0],
-                    )
-                    for w in work
-                )
-            else:
-                results = runner.run_parallel(_run_job, work, jobs)
-            for done, (n, metrics) in enumerate(results, 1):
-                finished[n].append(metrics)
-                if progress:
-                    progress(f"{done}/{total} runs; {n} points, RMSE {metrics['rmse']:.2f} px")
-            status = "complete"
-        except KeyboardInterrupt as e:
-            status = f"interrupted ({e})" if str(e) else "interrupted"
-            raise
-        finally:
-            if progress:
-                progress.done()
-            for n, res in finished.items():
-                res.sort(key=lambda m: m["seed"])
-                if res:
-                    payload["results"][str(n)] = {
-                        "runs": res,
-                        "average": average(res),
-                        "paper": PAPER_TABLE4[n],
-                    }
-            payload["status"] = status
-            payload["finished_runs"] = sum(len(r) for r in finished.values())
-            payload["planned_runs"] = total
-            if payload["finished_runs"] or "calibration" in payload or status == "complete":
-                runner.write_json(json_file, payload)
-    table = format_table(payload["results"])
-    return payload, f"{table}\n\nwrote {json_file} and heart_*.csv/.png/.html in {out}"

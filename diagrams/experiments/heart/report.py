@@ -72,20 +72,3 @@ def plot_run(path: Path, data, num_points: int) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def scenario_summary(s) -> dict:
-    return {
-        "backend": s.station.backend,
-        "controller": s.controller,
-        "heart_duration_s": s.heart_duration,
-        "approach_time_s": s.approach_time,
-        "gain": s.gain,
-        "camera_noise_std": s.camera.noise_std,
-        "camera_fps": s.camera.fps,
-        "gravity": s.plant.gravity,
-        "payload_kg": s.plant.payload_mass,
-        "laser_to_screen_m": s.laser_to_screen,
-        "camera_to_screen_m": s.camera_to_screen,
-        "slider_max_rate_m_s": s.slider_max_rate,
-    }

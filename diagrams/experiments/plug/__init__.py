@@ -1,1 +1,130 @@
-"""Eye-in-hand unplug and plug-in (paper section 3.4, Table 5)."""
+"""Eye-in-hand unplug and plug-in (paper section 3.4, Table 5): the experiment's declaration for the
+registry."""
+
+from pathlib import Path
+
+from diagrams.experiments.base import Experiment, Trial
+
+TASKS = ("unplug", "plugin")
+
+_models: dict = {}
+"""The detector, loaded once per process and model (it is deterministic: a trial's result does not depend
+on which trials its process ran before)."""
+
+
+class Plug(Experiment):
+    name = "plug"
+    help = "eye-in-hand unplug and plug-in, simulated (section 3.4, Table 5)"
+    json_name = "plug.json"
+    payload_name = "eye_in_hand_plug"
+    files = "*_trial*.csv/.png/.html"
+    success_means = "the task done, judged from the plant's end state"
+    campaign_metrics = ("time_s", "max_insertion_mm", "estimate_error.tip_rms_mm", "real_time_factor")
+    defaults_text = "the PlugScenario's values"
+
+    def scenario_type(self) -> type:
+        from diagrams.experiments.plug.scenario import PlugScenario
+
+        return PlugScenario
+
+    def validate(self, scenario) -> None:
+        from diagrams.experiments.plug.scenario import validate_scenario
+
+        validate_scenario(scenario)
+
+    def add_options(self, parser, campaign: bool) -> None:
+        parser.add_argument(
+            "--task", choices=[*TASKS, "both"], default="both", help="the task (default both)"
+        )
+        parser.add_argument(
+            "--model", help="the ONNX detector (scenario field detector_model; default: shipped)"
+        )
+
+    def cases(self, args) -> list[dict]:
+        return [{"task": t} for t in (TASKS if args.task == "both" else [args.task])]
+
+    def apply_options(self, args, scenario) -> None:
+        if args.model is not None:
+            from diagrams.checks import existing_file
+
+            if existing_file("--model", args.model).suffix != ".onnx":
+                raise ValueError(f"--model {args.model}: allowed: an ONNX model (.onnx)")
+            scenario.detector_model = args.model
+
+    def label(self, case: dict) -> str:
+        return case["task"]
+
+    def check_before_start(self, scenario) -> None:
+        from diagrams.experiments.plug.experiment import load_model, nominal_start
+
+        load_model(scenario.model_path, scenario)  # the model against the classes it is used with
+        nominal_start(scenario)  # the socket must be reachable
+
+    def prepare(self, scenario, hardware=None, progress=None):
+        from diagrams.experiments.plug.experiment import nominal_start, solved_starts
+
+        nominal_start(scenario)
+        return solved_starts()  # the workers use these, not a search of their own
+
+    def payload_extra(self, scenario, prepared) -> dict:
+        return {"model": str(scenario.model_path)}
+
+    def run_trial(self, trial: Trial, prepared, out_dir: Path, hardware=None, progress=None) -> dict:
+        from diagrams import runner
+        from diagrams.experiments.plug.experiment import adopt_starts, load_model, log_inputs
+        from diagrams.experiments.plug.experiment import run_trial as run_plug_trial
+        from diagrams.experiments.plug.report import plot_trial
+
+        s = trial.scenario
+        adopt_starts(prepared or {})
+        key = (str(s.model_path), s.detector_threshold)
+        if key not in _models:
+            _models[key] = load_model(s.model_path, s)
+        task = trial.case["task"]
+        record = trial.record and hardware is None
+        result, data = run_plug_trial(
+            s,
+            task,
+            trial.seed,
+            _models[key],
+            out_dir=out_dir,
+            tag=trial.tag,
+            record=record,
+            hardware=hardware,
+        )
+        if record:
+            plot_trial(
+                out_dir / f"{trial.tag}.png",
+                data,
+                runner.log_columns(log_inputs()),
+                f"{task}, seed {trial.seed}",
+            )
+        return result
+
+    def judge(self, case: dict, metrics: dict) -> tuple[bool, str]:
+        return bool(metrics["success"]), metrics["reason"]
+
+    def summarize(self, case: dict, results: list[dict], prepared) -> dict:
+        from diagrams.experiments.plug.report import summarize
+
+        return {"trials_run": results, **summarize(case["task"], results)}
+
+    def format_table(self, results: dict) -> str:
+        from diagrams.experiments.plug.report import format_table
+
+        return format_table(results)
+
+    def demo(self, out: Path, jobs: int, robot) -> tuple[dict, str]:
+        """One trial of each task in the default scene (``ckm plug --trials 5`` for Table 5's n)."""
+        from diagrams.batch import run_batch
+        from diagrams.experiments.plug.scenario import load_scenario
+
+        scenario = load_scenario()  # its own tool mounts (the camera toed in), unless --robot says
+        if robot is not None:
+            scenario.robot = robot
+        cases = [{"task": t} for t in TASKS]
+        payload, text = run_batch(self, scenario, cases, 1, 1, out / "plug", record=True, jobs=jobs)
+        return payload, f"== eye-in-hand (Table 5)\n{text}"
+
+
+EXPERIMENT = Plug()

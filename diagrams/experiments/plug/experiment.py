@@ -26,12 +26,11 @@ from ckm_drake.resolved_rates import ResolvedRateConfig, Task, inverse_kinematic
 from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, plug_parts
 from ckm_drake.yolo import YoloModel
 from diagrams import runner, solve_cache
-from diagrams.dataset import draw_look
-from diagrams.experiments.plug.report import format_table, plot_trial, scenario_summary, summarize
+from diagrams.experiments.detector.dataset import draw_look
 from diagrams.experiments.plug.scenario import PlugScenario
 from diagrams.experiments.plug.scene import R_PH, X_PH, PlugScene
 from diagrams.stations import make_station
-from diagrams.stations.session import Hardware, hardware_session
+from diagrams.stations.session import Hardware
 from systems.camera_twist_to_base import CameraTwistToBase
 from systems.plug_task_sequencer import PlugTaskSequencer
 from systems.target_tracker import TargetTracker
@@ -434,84 +433,3 @@ def load_model(path: Path, scenario: PlugScenario) -> YoloModel:
     return YoloModel(
         path, meta["classes"], input_size=meta["input_size"], score_threshold=scenario.detector_threshold
     )
-
-
-def _run_job(args) -> tuple[str, dict]:
-    scenario, task, seed, model_path, out, tag, record, starts = args
-    adopt_starts(starts)  # solved once in the parent
-    result, data = run_trial(scenario, task, seed, load_model(model_path, scenario), out_dir=out, tag=tag,
-                             record=record)  # fmt: skip
-    if record:
-        plot_trial(out / f"{tag}.png", data, runner.log_columns(log_inputs()), f"{task}, seed {seed}")
-    return task, result
-
-
-def run_plug(scenario: PlugScenario, tasks, trials: int, seed: int, out_dir, model_path, json_path=None,
-             record: bool = True, jobs: int = 2, quiet: bool = False):  # fmt: skip
-    """Runs ``trials`` randomized trials of each task (``jobs`` processes), writes files; returns (payload,
-    table text). Every trial writes its CSV as it goes; the JSON is written at the end, also when a trial
-    fails or a signal ends the command, with every finished trial (none finished: an earlier JSON stays)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    json_file = Path(json_path) if json_path else out / "plug.json"
-    progress = None if quiet else runner.Progress()
-    payload = {
-        "experiment": "eye_in_hand_plug",
-        "scenario": scenario_summary(scenario),
-        "model": str(model_path),
-        "results": {},
-    }
-    finished: dict[str, list] = {task: [] for task in tasks}
-    total = len(tasks) * trials
-    status = "failed"
-    nominal_start(scenario)
-    starts = solved_starts()
-    work = [
-        (scenario, task, seed + k, model_path, out, f"{task}_trial{k + 1}", record and k == 0, starts)
-        for task in tasks
-        for k in range(trials)
-    ]
-    on_robot = scenario.station.on_hardware
-    try:
-        session = (
-            hardware_session(
-                scenario.station.link_port, scenario.station.camera, out, scenario.station.emulator
-            )
-            if on_robot
-            else contextlib.nullcontext()
-        )
-        with session as hardware:
-            if on_robot:  # one robot: the trials take turns
-                model = load_model(model_path, scenario)
-                results = (
-                    (
-                        w[1],
-                        run_trial(scenario, w[1], w[2], model, out_dir=out, tag=w[5], hardware=hardware)[0],
-                    )
-                    for w in work
-                )
-            else:
-                results = runner.run_parallel(_run_job, work, jobs)
-            for done, (task, result) in enumerate(results, 1):
-                finished[task].append(result)
-                if progress:
-                    verdict = "success" if result["success"] else result["reason"]
-                    progress(f"{done}/{total} trials; {task} seed {result['seed']}: {verdict}")
-        status = "complete"
-    except KeyboardInterrupt as e:
-        status = f"interrupted ({e})" if str(e) else "interrupted"
-        raise
-    finally:
-        if progress:
-            progress.done()
-        for task, res in finished.items():
-            res.sort(key=lambda r: r["seed"])
-            if res:
-                payload["results"][task] = {"trials_run": res, **summarize(task, res)}
-        payload["status"] = status
-        payload["finished_trials"] = sum(len(r) for r in finished.values())
-        payload["planned_trials"] = total
-        if payload["finished_trials"]:
-            runner.write_json(json_file, payload)
-    table = format_table(payload["results"])
-    return payload, f"{table}\n\nwrote {json_file} and *_trial*.csv/.png/.html in {out}"

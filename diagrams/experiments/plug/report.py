@@ -95,25 +95,3 @@ def plot_trial(path: Path, data, columns: list[str], title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def scenario_summary(s) -> dict:
-    return {
-        "backend": s.station.backend,
-        "socket_xyz_m": s.socket_xyz,
-        "socket_jitter_m": s.socket_jitter,
-        "socket_jitter_deg": s.socket_jitter_deg,
-        "retention_force_n": s.retention_force,
-        "clearance_mm": s.socket.clearance * 1000,
-        "payload_kg": s.plant.payload_mass,
-        "camera_noise_std": s.camera.noise_std,
-        "depth_min_range_m": s.camera.depth_min_range,
-        "standoff_m": s.standoff,
-        "gain": s.gain,
-        "stroke_speed_m_s": s.stroke_speed,
-        "approach_speed_m_s": s.approach_speed,
-        "slow_standoff_m": s.slow_standoff,
-        "press_speed_m_s": s.press_speed,
-        "retreat_speed_m_s": s.retreat_speed,
-        "detect_every_frames": s.detect_every,
-    }

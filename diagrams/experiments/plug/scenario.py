@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from ckm_drake.declared import param
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
 from ckm_drake.socket_plug import SocketParams
-from diagrams.checks import check_fields, check_rig
+from diagrams.checks import check_rig
 from diagrams.scenario_yaml import load_typed
 from diagrams.stations import StationConfig
 from systems.pneumatic_gripper import GripperParams
@@ -26,6 +27,8 @@ from systems.sim_camera import SimCameraConfig
 
 TASKS = ("unplug", "plugin")
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
+DEFAULT_MODEL = Path(__file__).parents[3] / "ckm_drake" / "models" / "socket_plug" / "model.onnx"
+"""The shipped socket/plug detector."""
 
 
 def _camera() -> SimCameraConfig:
@@ -58,79 +61,81 @@ class PlugScenario:
     gripper: GripperParams = dataclasses.field(default_factory=GripperParams)
     socket_xyz: list[float] = dataclasses.field(default_factory=lambda: [0.37, 0.0, 0.52])
     """The receptacle's face centre in the robot's base frame [m]; it faces -x (towards the robot)."""
-    socket_jitter: list[float] = dataclasses.field(default_factory=lambda: [0.005, 0.01, 0.01])
+    socket_jitter: list[float] = param(factory=lambda: [0.005, 0.01, 0.01], unit="m", range=(0.0, 0.05))
     """Per trial, the socket moves uniformly within +/- these along x, y, z [m]."""
-    socket_jitter_deg: float = 3.0
+    socket_jitter_deg: float = param(3.0, unit="deg", range=(0.0, 10.0))
     """Per trial, the socket turns uniformly within +/- this about each axis [deg]."""
-    start_distance: float = 0.30
+    start_distance: float = param(0.30, unit="m", range=(0.1, 0.6))
     """The jaws' distance in front of the socket at the start [m], or the farthest the robot reaches short
     of it (about 0.13 m for the defaults)."""
-    start_jitter: float = 0.3
+    start_jitter: float = param(0.3, unit="1/m", range=(0.0, 2.0))
     """Per trial, each bending coordinate of the start moves within +/- this from the pose that looks
     straight at the nominal socket [1/m] (0.3/m turns a module by about 3 degrees)."""
-    grasp_jitter: float = 1e-3
+    grasp_jitter: float = param(1e-3, unit="m", range=(0.0, 0.005))
     """Plug-in: the plug sits in the jaws off by up to this [m] along the pads (x) and the approach (z), and
     pivoted about the jaws' closing axis (y) by up to ``grasp_jitter_deg``: parallel jaws centre it along y
     and square its sides about x and z."""
-    grasp_jitter_deg: float = 2.0
-    retention_force: float = 3.0
+    grasp_jitter_deg: float = param(2.0, unit="deg", range=(0.0, 10.0))
+    retention_force: float = param(3.0, unit="N", range=(0.0, 70.0))
     """The receptacle's hold on the blades, against withdrawal and insertion [N] (UL 498: 13-67 N new)."""
-    standoff: float = 0.07
+    standoff: float = param(0.07, unit="m", range=(0.01, 0.2))
     """The align phase brings the gripper this far in front of its final pose, on the socket's axis [m]."""
-    align_tolerance_px: float = 1.5
+    align_tolerance_px: float = param(1.5, unit="px", range=(0.1, 50.0))
     """Aligned when the tracking point is this close to its goal [px] (and the depth within 2 mm)..."""
-    align_frames: int = 8
+    align_frames: int = param(8, unit="frames", range=(1, 300))
     """... in this many frames in a row."""
-    gain: float = 1.5
+    gain: float = param(1.5, unit="1/s", range=(0.001, 10.0))
     """IBVS gain lambda [1/s]."""
-    angular_gain: float = 1.5
+    angular_gain: float = param(1.5, unit="1/s", range=(0.0, 10.0))
     """Gain of the orientation alignment with the socket's axis [1/s]."""
-    max_speed: float = 0.03
+    max_speed: float = param(0.03, unit="m/s", range=(0.001, 0.2))
     """Speed limit of the camera in the servo phases [m/s]."""
-    stroke_speed: float = 0.01
+    stroke_speed: float = param(0.01, unit="m/s", range=(0.001, 0.1))
     """Speed of the final stroke along the socket's axis [m/s]."""
-    approach_speed: float = 0.02
+    approach_speed: float = param(0.02, unit="m/s", range=(0.0, 0.1), note="0: stroke_speed")
     """Speed of the stroke's first part, servoed on the camera, until ``slow_standoff`` [m/s]; 0:
-    ``stroke_speed`` all the way. At 3 cm/s to 2.5 cm, plug-in's seeds 3 and 4 jammed (of 1-4); at 2 cm/s
-    to 4 cm all four went home and unplug's seeds 1-4 grasped as at 1 cm/s."""
-    slow_standoff: float = 0.04
+    ``stroke_speed`` all the way. A faster approach closed too late to slow before the blades met the face."""
+    slow_standoff: float = param(0.04, unit="m", range=(0.005, 0.2))
     """Where the stroke slows to ``stroke_speed``: this far before the final pose [m] (the blades meet the
     receptacle's face about 16 mm before it)."""
-    press: float = 0.16
+    press: float = param(0.16, unit="m", range=(0.0, 0.2))
     """Plug-in: the stroke's command goes this far past full insertion [m], in truth (the estimate's pace
     set by the approach ratio): the soft robot's tip lags its command by about this much to push the few
-    newtons the receptacle's contacts take (probed, seed 1: 12 cm, of which the estimate then moved only
-    80 % in truth, left the blades creeping at 6 mm in, where the contacts' hold ramps in)."""
-    press_speed: float = 0.04
+    newtons the receptacle's contacts take; with less, the blades stop where the contacts' hold ramps in."""
+    press_speed: float = param(0.04, unit="m/s", range=(0.001, 0.1))
     """Plug-in: speed of the press, past the plan's full insertion [m/s] (its lateral correction scaled with
-    it); the blades enter at ``stroke_speed``. At 1 cm/s the 16 cm press took 16 s of a 33 s trial; 3 and
-    4 cm/s left seeds 1-8 as they were (seed 4's jam, the others home)."""
-    retreat: float = 0.12
+    it); the blades enter at ``stroke_speed``."""
+    retreat: float = param(0.12, unit="m", range=(0.01, 0.2))
     """Distance backed off along the axis after the grip or release [m]: unplug pulls the plug out against
-    the hold over it, and the soft robot's tip lags its command by about 10 cm to pull a few newtons (with
-    6 cm, held plugs stayed in)."""
-    retreat_speed: float = 0.06
-    """Speed of the retreat [m/s] (2 cm/s before; at 4 and 6 cm/s unplug's seeds 1-6 and 1-4 still pulled
-    their plugs out)."""
-    settle: float = 3.0
+    the hold over it, and the soft robot's tip lags its command by about 10 cm to pull a few newtons."""
+    retreat_speed: float = param(0.06, unit="m/s", range=(0.001, 0.1))
+    """Speed of the retreat [m/s]."""
+    settle: float = param(3.0, unit="s", range=(0.0, 30.0))
     """Time for the robot to reach its start pose before the task's clock starts [s]."""
-    phase_timeout: float = 30.0
+    phase_timeout: float = param(30.0, unit="s", range=(0.5, 600.0))
     """Longest time in any one phase [s]."""
-    lost_timeout: float = 1.0
+    lost_timeout: float = param(1.0, unit="s", range=(0.05, 60.0))
     """A detection missing this long ends the trial [s] (shorter gaps: the robot holds still)."""
-    detector_threshold: float = 0.4
+    detector_model: str = ""
+    """The ONNX socket/plug detector, with its ``model.json`` (classes, input size) beside it; '': the
+    shipped one."""
+    detector_threshold: float = param(0.4, unit="", range=(0.01, 0.99))
     """The YOLO score a detection needs."""
-    detect_every: int = 3
+    detect_every: int = param(3, unit="frames", range=(1, 30))
     """YOLO runs on every this many camera frames (10 Hz at 30 fps); on the frames between, the tracker
-    follows the target's own features inside its last box, moved with them (as when YOLO misses a frame).
-    On every frame it was a fifth of a trial's time."""
-    servo_rate: float = 30.0
+    follows the target's own features inside its last box, moved with them (as when YOLO misses a frame)."""
+    servo_rate: float = param(30.0, unit="Hz", range=(1.0, 240.0))
     """Rate of the task sequencer and its servo [Hz] (the camera's frame rate)."""
-    control_rate: float = 100.0
+    control_rate: float = param(100.0, unit="Hz", range=(1.0, 1000.0))
     """Rate of the velocity kinematics and the cable mapper [Hz]."""
-    slider_max_rate: float = 0.05
+    slider_max_rate: float = param(0.05, unit="m/s", range=(0.0001, 0.2))
     """Slider speed limit [m/s]."""
-    meshcat_publish_period: float = 1 / 15
+    meshcat_publish_period: float = param(1 / 15, unit="s", range=(0.001, 1.0))
+    """Period of the Meshcat drawing in a recording [s]."""
+
+    @property
+    def model_path(self) -> Path:
+        return Path(self.detector_model) if self.detector_model else DEFAULT_MODEL
 
     def X_WR(self, rng=None) -> RigidTransform:
         """The receptacle frame R in W (R's +z out of the wall, +y up), jittered when ``rng`` is given."""
@@ -152,65 +157,6 @@ def load_scenario(path: str | Path | None = None, text: str | None = None) -> Pl
 def validate_scenario(s: PlugScenario) -> None:
     """Raises ValueError naming the first field that makes no physical sense, with its allowed range."""
     check_rig(s)
-    check_fields(
-        s.socket,
-        "socket.",
-        ranges={
-            "clearance": (0.0, 2e-3, "m"),
-            "slot_depth": (0.018, 0.05, "m"),
-            "plug_mass": (1e-3, 1.0, "kg"),
-            "friction": (0.0, 2.0, ""),
-            "blade_chamfer": (0.0, 0.7e-3, "m"),
-            "blade_corner": (0.0, 3e-3, "m"),
-            "contact_depth": (0.0, 0.012, "m"),
-        },
-        positive=["receptacle_width", "receptacle_height", "cable_radius", "cable_length"],
-    )
-    check_fields(
-        s.gripper,
-        "gripper.",
-        ranges={
-            "delay": (0.0, 2.0, "s"),
-            "capture_lateral": (0.0, 0.02, "m"),
-            "capture_axial": (0.0, 0.03, "m"),
-            "capture_angle_deg": (0.0, 45.0, "deg"),
-            "pad_stiffness": (0.0, 10.0, "N m/rad"),
-            "pad_damping": (0.0, 0.01, "N m s/rad"),
-        },
-    )
-    check_fields(
-        s,
-        "",
-        ranges={
-            "socket_jitter_deg": (0.0, 10.0, "deg"),
-            "start_distance": (0.1, 0.6, "m"),
-            "start_jitter": (0.0, 2.0, "1/m"),
-            "grasp_jitter": (0.0, 5e-3, "m"),
-            "grasp_jitter_deg": (0.0, 10.0, "deg"),
-            "retention_force": (0.0, 70.0, "N"),
-            "standoff": (0.01, 0.2, "m"),
-            "align_tolerance_px": (0.1, 50.0, "px"),
-            "align_frames": (1, 300, "frames"),
-            "gain": (1e-3, 10.0, "1/s"),
-            "angular_gain": (0.0, 10.0, "1/s"),
-            "max_speed": (1e-3, 0.2, "m/s"),
-            "stroke_speed": (1e-3, 0.1, "m/s"),
-            "slow_standoff": (0.005, 0.2, "m"),
-            "press": (0.0, 0.2, "m"),
-            "press_speed": (1e-3, 0.1, "m/s"),
-            "retreat": (0.01, 0.2, "m"),
-            "retreat_speed": (1e-3, 0.1, "m/s"),
-            "settle": (0.0, 30.0, "s"),
-            "phase_timeout": (0.5, 600.0, "s"),
-            "lost_timeout": (0.05, 60.0, "s"),
-            "detector_threshold": (0.01, 0.99, ""),
-            "detect_every": (1, 30, "frames"),
-            "servo_rate": (1.0, 240.0, "Hz"),
-            "control_rate": (1.0, 1000.0, "Hz"),
-            "slider_max_rate": (1e-4, 0.2, "m/s"),
-            "meshcat_publish_period": (1e-3, 1.0, "s"),
-        },
-    )
     if s.approach_speed != 0 and not 1e-3 <= s.approach_speed <= 0.1:
         raise ValueError(
             f"approach_speed = {s.approach_speed}; allowed: 0 (the stroke_speed) or 0.001 to 0.1 m/s"
@@ -225,11 +171,11 @@ def validate_scenario(s: PlugScenario) -> None:
             raise ValueError(
                 f"socket_xyz {axis} = {value}; allowed: {lo} to {hi} m (in front of the robot, in reach)"
             )
-    if not all(0 <= v <= 0.05 for v in s.socket_jitter):
-        raise ValueError(f"socket_jitter = {s.socket_jitter}; allowed: 0 to 0.05 m each")
     if s.plant.mode != "tendon":
         raise ValueError(f"plant.mode = {s.plant.mode!r}; allowed: 'tendon' (the servo drives the sliders)")
     if s.camera.parent_frame != "camera":
         raise ValueError(f"camera.parent_frame = {s.camera.parent_frame!r}; allowed: 'camera' (eye-in-hand)")
     if not s.camera.depth:
         raise ValueError("camera.depth = false; allowed: true (the servo reads the depth image)")
+    if s.detector_model and not (Path(s.detector_model).is_file() and s.detector_model.endswith(".onnx")):
+        raise ValueError(f"detector_model = {s.detector_model!r}; allowed: an existing .onnx file, or ''")

@@ -21,11 +21,8 @@ import dataclasses
 import numpy as np
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics
-from ckm_drake.params import RobotParams, require_positive
+from ckm_drake.params import PAPER_START_Q, RobotParams, require_positive
 from ckm_drake.resolved_rates import ResolvedRateConfig, ResolvedRates, Task
-
-PAPER_START_Q = np.array([0.0, 3.0, 0.170, np.pi / 2, 2.0, 0.170, np.pi / 2, 1.0, 0.170])
-"""The start configuration of section 3.2 in SI: [phi, kappa [1/m], l [m]] per module."""
 
 # Table 3 of the paper, in mm: rows t = 0..4 s of [X, Y, Z, X_error, Y_error, Z_error].
 PAPER_TABLE3_MM = {

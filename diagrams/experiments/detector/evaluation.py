@@ -93,11 +93,57 @@ def _new_stats() -> dict:
     }
 
 
-def evaluate(model_path: Path, data: Path, split: str = "test", *, classes=("socket", "plug"), input_size=320,
-             score_threshold: float = 0.25, limit: int | None = None, progress=None) -> dict:  # fmt: skip
-    images = sorted((data / "images" / split).glob("*.jpg"))[:limit]
+def check_dataset(data: Path, split: str, classes) -> list[Path]:
+    """The split's images, each readable, with labels of the model's classes; ValueError naming the first
+    file, line or name that does not fit (before any figure is computed)."""
+    meta = data / "data.yaml"
+    if meta.is_file():
+        import yaml
+
+        try:
+            names = yaml.safe_load(meta.read_text()).get("names")
+        except (yaml.YAMLError, AttributeError) as e:
+            raise ValueError(
+                f"--data {data}: data.yaml is not a YOLO data set's ({' '.join(str(e).split())})"
+            ) from None
+        names = list(names.values()) if isinstance(names, dict) else names
+        if list(names or []) != list(classes):
+            raise ValueError(
+                f"--data {data}: data.yaml names {names}; allowed: the model's classes {list(classes)}"
+            )
+    images = sorted((data / "images" / split).glob("*.jpg"))
     if not images:
         raise ValueError(f"--data {data}: no images in images/{split}")
+    labels = data / "labels" / split
+    if not any(labels.glob("*.txt")):
+        raise ValueError(f"--data {data}: no labels in labels/{split} (YOLO txt, one file per image)")
+    for path in sorted(labels.glob("*.txt")):
+        for k, line in enumerate(path.read_text().splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                c, *xywh = (float(v) for v in line.split())
+            except ValueError:
+                c, xywh = -1.0, []
+            if (
+                len(xywh) != 4
+                or c != int(c)
+                or not 0 <= c < len(classes)
+                or not all(0 <= v <= 1 for v in xywh)
+            ):
+                raise ValueError(
+                    f"--data {data}: {path.name}:{k}: {line.strip()!r}; allowed: CLASS X Y W H with "
+                    f"CLASS 0-{len(classes) - 1} ({', '.join(classes)}) and X Y W H in [0, 1]"
+                )
+    for path in images:
+        if cv2.imread(str(path)) is None:
+            raise ValueError(f"--data {data}: {path.relative_to(data)} is not a readable image")
+    return images
+
+
+def evaluate(model_path: Path, data: Path, split: str = "test", *, classes=("socket", "plug"), input_size=320,
+             score_threshold: float = 0.25, limit: int | None = None, progress=None) -> dict:  # fmt: skip
+    images = check_dataset(data, split, classes)[:limit]
     model = YoloModel(model_path, list(classes), input_size=input_size, score_threshold=0.001)
     per_class = {c: _new_stats() for c in range(len(classes))}
     latency = []

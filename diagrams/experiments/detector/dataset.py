@@ -362,6 +362,11 @@ def frames_for_labelling(source: Path, out: Path, every: int = 10, limit: int = 
     written = 0
     if source.is_dir():
         paths = sorted(p for p in source.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png", ".bmp"))
+        if not paths:
+            raise ValueError(
+                f"--from-video {source}: a folder with no image; allowed: a video file or a folder "
+                "of .jpg, .jpeg, .png or .bmp images"
+            )
         for path in paths[:limit]:
             image = cv2.imread(str(path))
             if image is None:

@@ -2,11 +2,12 @@
 
 Never imported at run time: the project runs detectors through its own ONNX runtime (``ckm_drake.yolo``).
 This module imports neither pydrake nor the rest of the project, so it also runs from a separate training
-environment: ``python -m diagrams.detector_training --data DIR --out MODEL_DIR``. Training is from scratch
-(a model from its yaml, no weight downloads) or, with ``--init``, from an earlier run's weights (fine-tuning,
-for example on a user's own labelled images), offline, on the CPU with 2 threads unless told otherwise;
-rerunning with the same MODEL_DIR resumes from the last finished epoch. The result is MODEL_DIR/model.onnx
-and MODEL_DIR/model.json (classes, input size, the data set's seeds and sizes, epochs, SHA-256).
+environment: ``python -m diagrams.experiments.detector.training --data DIR --out MODEL_DIR``. Training is
+from scratch (a model from its yaml, no weight downloads) or, with ``--init``, from an earlier run's
+weights (fine-tuning, for example on a user's own labelled images), offline, on the CPU with 2 threads
+unless told otherwise; rerunning with the same MODEL_DIR resumes from the last finished epoch. The result
+is MODEL_DIR/model.onnx and MODEL_DIR/model.json (classes, input size, the data set's seeds and sizes,
+epochs, SHA-256).
 """
 
 import argparse
