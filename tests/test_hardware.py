@@ -300,6 +300,64 @@ def test_device_refuses_jumps_but_not_a_catch_up_after_a_stall():
     assert device.positions[0] > speed * 0.43 - 0.5 * max_jump
 
 
+@pytest.mark.parametrize("slider", range(9))
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_the_device_refuses_a_set_point_with_one_slider_out_of_travel(slider, sign):
+    """One slider past its travel (the others at home) refuses the whole frame: no slider moves."""
+    device = TeensyDevice(EmulatorConfig())
+    seq = 0
+
+    def send(payload, msg_type=MsgType.SETPOINT):
+        nonlocal seq
+        seq += 1
+        device.receive(encode(msg_type, seq, payload), 0.0)
+
+    for command in (Command.HOME, Command.ENABLE):
+        send(bytes([command]), MsgType.COMMAND)
+    inside = [0.0] * 9
+    inside[slider] = sign * 0.5 * device.config.max_jump  # inside travel, within a jump: accepted
+    send(Setpoint(tuple(inside)).pack())
+    assert device.faults == Fault.NONE and device.applied_sequence == seq
+    outside = [0.0] * 9
+    outside[slider] = sign * (device.config.travel + 1e-4)
+    send(Setpoint(tuple(outside)).pack())
+    assert device.faults & Fault.OUT_OF_TRAVEL and device.applied_sequence == seq - 1
+    assert device.targets == pytest.approx(inside)
+
+
+def test_a_closed_link_lets_go_of_its_port_and_its_reader(emulator, tmp_path):
+    """close() leaves nothing open: the port (opened exclusively) opens again at once, the reader ends."""
+    emu = emulator()
+    link = open_link(emu, tmp_path)
+    wait_status(link, lambda s: True)
+    serial_port = link._serial
+    link.close()
+    assert not link._thread.is_alive()
+    assert serial_port is not None and not serial_port.is_open
+    with open_link(emu, tmp_path) as again:  # an exclusive port still held would refuse this
+        assert again._serial is not None and again._serial.is_open
+        wait_status(again, lambda s: True)
+
+
+def test_each_armed_run_disables_the_robot_when_it_ends(emulator, tmp_path):
+    """Hardware.armed() enables for one run and disables after it, while the session's link stays open:
+    between runs the robot is stopped, not only at the session's end."""
+    from diagrams.stations.session import Hardware
+
+    emu = emulator()
+    with open_link(emu, tmp_path) as link:
+        link.command(Command.CLEAR_FAULT)
+        link.command(Command.HOME)
+        hardware = Hardware(link, camera=None)
+        for _ in range(2):
+            with hardware.armed():
+                assert wait_status(link, lambda s: s.enabled).enabled
+            assert not wait_status(link, lambda s: not s.enabled).enabled
+        with pytest.raises(RuntimeError), hardware.armed():
+            raise RuntimeError("a run that fails")
+        assert not wait_status(link, lambda s: not s.enabled).enabled
+
+
 def test_garbage_and_corrupted_frames_are_counted_and_survived(emulator, tmp_path):
     emu = emulator(EmulatorConfig(corrupt_probability=0.2, seed=3))
     with open_link(emu, tmp_path) as link:
@@ -370,9 +428,11 @@ def test_estop_during_motion(emulator, tmp_path):
         assert link.status()[0].positions == held
 
 
+@pytest.mark.parametrize("emulator", ["python"], indirect=True)
 def test_burst_after_stall_applies_the_newest(emulator, tmp_path):
-    if emulator.kind == "firmware":
-        pytest.skip("reads the Python device's log of applied set-points; the C++ tests check the burst rule")
+    """The Python device, through its log of applied set-points; the firmware's core is held to the same
+    rule, with bursts in one read, by its own C++ test (test_a_burst_applies_only_its_newest_setpoint, run
+    by tests/test_firmware.py)."""
     emu = emulator(duration=4.0, stall_at=1.0, stall_for=0.15)
     with open_link(emu, tmp_path) as link:
         enable(link)

@@ -55,6 +55,15 @@ def test_laser_dot_absent_ambiguous_and_glare():
         detect_laser_dot(np.zeros((10, 10)))
 
 
+@pytest.mark.parametrize("glare_rgb", [(255, 40, 255), (255, 255, 40)])
+def test_laser_dot_is_not_fooled_by_a_reflection_bright_in_red_and_one_other_channel(glare_rgb):
+    """Magenta and yellow glare are as red as the spot in R - G or in R - B alone; R - max(G, B) is ~0."""
+    image = spot_image([(50.3, 60.7)])
+    image[10:60, 90:150] = glare_rgb
+    dot = detect_laser_dot(image)
+    assert dot.valid and dot.num_spots == 1 and np.linalg.norm(dot.center - (50.3, 60.7)) < 0.1
+
+
 def test_laser_dot_system_reports_image_time():
     det = LaserDotDetector(period=0.05)
     ctx = det.CreateDefaultContext()
@@ -128,18 +137,45 @@ def test_class_names_file(tmp_path):
 
 
 def test_onnx_model_loads_and_runs(tiny_onnx):
-    model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64, score_threshold=0.9)
-    dets = model.detect(np.zeros((480, 640, 3), np.uint8))
-    assert all(d.class_name in ("socket", "plug") for d in dets)
-    outputs, _ = model.raw_outputs(np.zeros((48, 64, 3), np.uint8))
+    model = YoloModel(tiny_onnx, ["socket", "plug"], input_size=64, score_threshold=0.0)
+    image = np.random.default_rng(3).integers(0, 256, (480, 640, 3), np.uint8)
+    outputs, lb = model.raw_outputs(image)
     assert outputs[0].shape == (1, 6, 4096)
+    boxes, scores, ids = decode(outputs, "v8", 2, 64, 0.0)
+    keep = non_max_suppression(boxes, scores, ids, model.iou_threshold, 0.0)
+    dets = model.detect(image)
+    assert len(dets) == len(keep) > 0  # the stand-in's random output: every box scores, NMS thins them
+    np.testing.assert_allclose(sorted(d.score for d in dets), sorted(scores[keep]), rtol=1e-6)
+    assert {d.class_name for d in dets} <= {"socket", "plug"}
 
 
 def test_darknet_model_loads_and_runs(tiny_darknet):
-    model = YoloModel(tiny_darknet, ["socket", "plug"], input_size=64)
-    outputs, _ = model.raw_outputs(np.zeros((64, 64, 3), np.uint8))
+    model = YoloModel(tiny_darknet, ["socket", "plug"], input_size=64, score_threshold=0.0)
+    image = np.random.default_rng(4).integers(0, 256, (64, 64, 3), np.uint8)
+    outputs, _ = model.raw_outputs(image)
     assert outputs[0].shape[1] == 7
-    model.detect(np.zeros((64, 64, 3), np.uint8))
+    boxes, scores, ids = decode(outputs, "darknet", 2, 64, 0.0)
+    keep = non_max_suppression(boxes, scores, ids, model.iou_threshold, 0.0)
+    dets = model.detect(image)
+    assert len(dets) == len(keep) > 0
+    np.testing.assert_allclose(sorted(d.score for d in dets), sorted(scores[keep]), rtol=1e-5)
+
+
+def test_the_model_keeps_weak_boxes_above_its_score_threshold_and_suppresses_by_iou(tmp_path):
+    """Scores between the score threshold (0.25) and the IoU threshold (0.45), and overlaps between them:
+    the two thresholds swapped would drop the 0.3 box and suppress the 0.36-IoU pair."""
+    rows = [
+        [60, 60, 40, 40, 0.30, 0.0],  # alone, weak but above 0.25: kept
+        [200, 100, 40, 40, 0.90, 0.0],  # a pair with IoU 840 / 2360 = 0.36 < 0.45: both kept
+        [219, 100, 40, 40, 0.80, 0.0],
+        [100, 250, 40, 40, 0.70, 0.0],  # a pair with IoU 1280 / 1920 = 0.67: the weaker suppressed
+        [108, 250, 40, 40, 0.60, 0.0],
+        [250, 250, 40, 40, 0.20, 0.0],  # below the score threshold: dropped
+    ]
+    path = write_known_boxes_onnx(tmp_path / "k.onnx", 320, rows)
+    model = YoloModel(path, ["socket", "plug"], input_size=320, score_threshold=0.25, iou_threshold=0.45)
+    dets = model.detect(np.zeros((320, 320, 3), np.uint8))
+    assert sorted(round(d.score, 2) for d in dets) == [0.3, 0.7, 0.8, 0.9]
 
 
 def test_model_errors_at_construction(tmp_path, tiny_onnx, tiny_darknet):

@@ -100,7 +100,15 @@ def test_the_blades_go_through_the_face_unheld_and_the_contacts_behind_it_grip_t
 
 def test_the_gripper_grasps_only_inside_its_capture_and_after_its_delay():
     X_WG = RigidTransform([0.2, 0.0, 0.5])
-    for offset, expected in (([0.002, 0.0, 0.0], 1.0), ([0.0, 0.0, 0.005], 1.0), ([0.006, 0.0, 0.0], 0.0)):
+    cases = (
+        ([0.002, 0.0, 0.0], 1.0),
+        ([0.0, 0.0, 0.005], 1.0),
+        ([0.0, 0.0, -0.005], 1.0),  # a little deep in the jaws: held
+        ([0.006, 0.0, 0.0], 0.0),
+        ([0.0, 0.0, 0.008], 0.0),  # short of the pads by more than the axial capture (6 mm)
+        ([0.0, 0.0, -0.008], 0.0),  # as far too deep
+    )
+    for offset, expected in cases:
         rig = Rig(X_WG=X_WG, gravity=False)  # the plug floats where it is put while the jaws close
         rig.place_plug(X_WG @ RigidTransform(offset) @ X_PH(PARAMS).inverse())
         rig.diagram.GetInputPort("gripper.valve").FixValue(rig.context, [1.0])
@@ -109,6 +117,7 @@ def test_the_gripper_grasps_only_inside_its_capture_and_after_its_delay():
         rig.advance(0.2)
         assert rig.output("truth.grasp")[0] == expected, offset
         assert rig.output("truth.grasp_error")[0] == pytest.approx(np.hypot(*offset[:2]), abs=1e-4)
+        assert rig.output("truth.grasp_error")[1] == pytest.approx(abs(offset[2]), abs=1e-4)
     turned = Rig(X_WG=X_WG, gravity=False)
     turned.place_plug(
         X_WG @ RigidTransform(RollPitchYaw(0, 0, np.radians(12)), [0, 0, 0]) @ X_PH(PARAMS).inverse()

@@ -548,3 +548,45 @@ def test_frames_taken_only_when_the_task_can_use_them_change_nothing(task):
     blind = c.stroke - c.standoff + c.blind_standoff  # the stroke's blind part [m]
     assert times[Phase.GRIP] - max(taken) == pytest.approx(blind / c.stroke_speed, abs=2 / 30)
     assert len(taken) < 0.5 * 40 * 30
+
+
+def _aligned_stream(task: str):
+    """The task in its align phase with the camera exactly at the goal: every perfect measurement is on
+    target (errors about 0). Returns (config, state, X_WC, X_WR)."""
+    from ckm_drake.plug_task import TaskState
+
+    c = config(task, align_frames=6)
+    X_WR = RigidTransform(RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0.0, 0.0, 0.3])
+    X_WG_goal = X_WR @ RigidTransform(
+        RollPitchYaw(np.radians([0.0, 180.0, 0.0])), [0, 0, c.target_offset + c.standoff]
+    )
+    X_WC = X_WG_goal @ X_TG.inverse() @ X_TC
+    state = TaskState(phase=Phase.ALIGN, since=0.0, normal_W=tuple(X_WR.rotation().col(2)), last_seen=0.0)
+    return c, state, X_WC, X_WR
+
+
+@pytest.mark.parametrize("task", ["plugin", "unplug"])
+def test_the_align_ends_on_exactly_its_align_frames_th_good_frame(task):
+    c, state, X_WC, X_WR = _aligned_stream(task)
+    for k in range(c.align_frames):
+        t = 0.1 + k / 30
+        state, _ = step(c, state, t, measure(X_WC, X_WR, t), X_WC.GetAsMatrix4())
+        expected = Phase.STROKE if k == c.align_frames - 1 else Phase.ALIGN
+        assert state.phase is expected, f"frame {k + 1} of {c.align_frames}: {state.phase.name}"
+
+
+@pytest.mark.parametrize("age", [0.2, 1.0])
+def test_a_stale_measurement_is_not_a_good_frame_and_restarts_the_count(age):
+    c, state, X_WC, X_WR = _aligned_stream("plugin")
+    t = 0.1
+    for _ in range(c.align_frames - 1):
+        state, _ = step(c, state, t, measure(X_WC, X_WR, t), X_WC.GetAsMatrix4())
+        t += 1 / 30
+    assert state.good_frames == c.align_frames - 1
+    stale = measure(X_WC, X_WR, t - age)  # on target, but older than frame_age (0.1 s)
+    state, twist = step(c, state, t, stale, X_WC.GetAsMatrix4())
+    assert state.phase is Phase.ALIGN and state.good_frames == 0 and not np.any(twist)
+    for k in range(c.align_frames):
+        t += 1 / 30
+        state, _ = step(c, state, t, measure(X_WC, X_WR, t), X_WC.GetAsMatrix4())
+        assert (state.phase is Phase.STROKE) == (k == c.align_frames - 1)

@@ -172,6 +172,48 @@ void test_setpoint_checks() {
   CHECK(d.faults() == 0 && std::fabs(d.targets()[2] - 0.01) < 1e-7);  // both bits clear at an accepted one
 }
 
+size_t append_setpoint(uint8_t* buffer, double value, uint16_t seq) {
+  uint8_t p[ckm::kSetpointPayload] = {};
+  for (int i = 0; i < ckm::kNumSliders; ++i) ckm::put_f32(p + 4 * i, static_cast<float>(value));
+  return ckm::encode_frame(ckm::MsgType::kSetpoint, seq, p, sizeof p, buffer);
+}
+
+void test_a_burst_applies_only_its_newest_setpoint() {
+  // Frames that piled up while the loop was late arrive in one read: only the newest set-point (by
+  // sequence, wherever it sits in the burst) is applied; a command in the burst is still answered.
+  ckm::Device d;
+  Capture out;
+  ready(d, out);
+  uint8_t burst[8 * ckm::kMaxFrame];
+  size_t n = 0;
+  const uint16_t first = static_cast<uint16_t>(g_sequence + 1);
+  n += append_setpoint(burst + n, 0.001, first);
+  n += append_setpoint(burst + n, 0.004, static_cast<uint16_t>(first + 3));  // the newest, not last
+  n += append_setpoint(burst + n, 0.002, static_cast<uint16_t>(first + 1));
+  uint8_t c[1] = {static_cast<uint8_t>(ckm::Command::kClearFault)};
+  n += ckm::encode_frame(ckm::MsgType::kCommand, static_cast<uint16_t>(first + 4), c, 1, burst + n);
+  n += append_setpoint(burst + n, 0.003, static_cast<uint16_t>(first + 2));
+  g_sequence = static_cast<uint16_t>(first + 4);
+  out.messages.clear();
+  const uint32_t received = d.received();
+  d.receive(burst, n, 0.0, out);
+  CHECK(d.received() == received + 5);
+  CHECK(d.applied_sequence() == first + 3);
+  for (int i = 0; i < ckm::kNumSliders; ++i) CHECK(std::fabs(d.targets()[i] - 0.004) < 1e-7);
+  CHECK(out.count(ckm::MsgType::kAck) == 1);
+  // The same frames one per read: each is applied as it comes (an older one after a newer is not).
+  ckm::Device e;
+  Capture out2;
+  ready(e, out2);
+  uint8_t frame[ckm::kMaxFrame];
+  const uint16_t s = static_cast<uint16_t>(g_sequence + 1);
+  e.receive(frame, append_setpoint(frame, 0.001, s), 0.0, out2);
+  CHECK(e.applied_sequence() == s);
+  e.receive(frame, append_setpoint(frame, 0.002, static_cast<uint16_t>(s + 1)), 0.0, out2);
+  CHECK(e.applied_sequence() == s + 1 && std::fabs(e.targets()[0] - 0.002) < 1e-7);
+  g_sequence = static_cast<uint16_t>(s + 1);
+}
+
 void test_motion_watchdog_valve_and_status_rate() {
   ckm::Device d;
   Capture out;
@@ -227,6 +269,7 @@ int main() {
   test_frames();
   test_commands();
   test_setpoint_checks();
+  test_a_burst_applies_only_its_newest_setpoint();
   test_motion_watchdog_valve_and_status_rate();
   test_late_ticks_keep_the_status_rate();
   std::printf("%d passed, %d failed\n", passed, failed);
