@@ -10,6 +10,7 @@ stand-in networks of one 1x1 convolution built on the spot time the runtime's ow
 """
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,8 +24,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ckm_drake.laser_dot import detect_laser_dot
 from ckm_drake.yolo import YoloModel
-from ckm_drake.yolo_stand_in import write_stand_in_darknet, write_stand_in_onnx
 from systems.sim_camera import SimCameraConfig, add_sim_camera
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))  # the stand-in networks the tests use too
+from yolo_stand_in import write_stand_in_darknet, write_stand_in_onnx  # noqa: E402
 
 
 def median_ms(f, repeats: int = 2000) -> float:

@@ -58,8 +58,7 @@ def run_batch(
     json_file = Path(json_path) if json_path else out / experiment.json_name
     work = plan(experiment, scenario, cases, trials, seed, record)
     with outputs.hold(out):
-        patterns = [experiment.json_name, *(f"{t.tag}.*" for t in work), *experiment.extra_files(work)]
-        aside = outputs.set_aside(out, patterns)
+        aside = outputs.set_aside(out, [experiment.json_name, *experiment.output_globs])
         if aside is not None and not quiet:
             print(
                 f"ckm {experiment.name}: moved the earlier run's files in {out} to {aside}", file=sys.stderr

@@ -103,6 +103,14 @@ def check_camera_source(source: str, option: str) -> None:
             f"{option} {source}: no such file; allowed: a device index, a video file, a stream URL "
             "or 'realsense'"
         )
+    import cv2
+
+    capture = cv2.VideoCapture(str(path))
+    try:
+        if not (capture.isOpened() and capture.read()[0]):
+            raise ValueError(f"{option} {source}: not a video OpenCV can read (no frame in it)")
+    finally:
+        capture.release()
 
 
 def existing_file(option: str, path: str | Path) -> Path:

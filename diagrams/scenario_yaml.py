@@ -8,10 +8,37 @@ from pydrake.common.yaml import yaml_load_typed
 from diagrams.checks import one_line
 
 
+class _UniqueKeys(yaml.SafeLoader):
+    """YAML that names a key twice in one mapping is refused (the last one would win silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                mark = key_node.start_mark
+                raise ValueError(f"{key}: given twice (line {mark.line + 1}); allowed: each key once")
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def check_unique_keys(option: str, text: str) -> None:
+    try:
+        yaml.load(text, Loader=_UniqueKeys)  # noqa: S506 - a SafeLoader
+    except ValueError as e:
+        raise ValueError(f"{option}: {e}") from None
+    except yaml.YAMLError:
+        pass  # the typed loader names the syntax error
+
+
 def load_typed(schema, path: str | Path | None = None, text: str | None = None):
     """``schema()`` updated from the YAML file ``path`` and then from the YAML ``text`` (either may be None).
     Raises ValueError with one line naming the option (--scenario, --scenario-text) and what is wrong."""
     scenario = schema()
+    if path:
+        check_unique_keys("--scenario", Path(path).read_text())
+    if text:
+        check_unique_keys("--scenario-text", text)
     for option, kwargs in (("--scenario", {"filename": path}), ("--scenario-text", {"data": text})):
         if not next(iter(kwargs.values())):
             continue

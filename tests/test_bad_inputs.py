@@ -288,6 +288,36 @@ BAD = [
     (["warp"], "argument command: invalid choice: 'warp'"),
     ([], "the following arguments are required: command"),
     (["fk", "--q", Q, "--frobnicate"], "unrecognized arguments: --frobnicate"),
+    # options a command never reads are refused, not ignored
+    (["dataset", "--out", "set", "--robot", "r.yaml"], "unrecognized arguments: --robot r.yaml"),
+    (["detector", "eval", "--data", "set", "--robot", "r.yaml"], "unrecognized arguments: --robot r.yaml"),
+    (["emulate-teensy", "--robot", "r.yaml"], "unrecognized arguments: --robot r.yaml"),
+    (["velocity", "--seed", "3"], "unrecognized arguments: --seed 3"),
+    (["velocity", "--hardware"], "unrecognized arguments: --hardware"),
+    (["dataset", "--out", "set", "--every", "5"], "--every 5: goes with --from-video"),
+    (["dataset", "--out", "set", "--from-video", "/etc", "--images", "3"], "--images: not with --from-video"),
+    (["dataset", "--out", "set", "--from-video", "/no/such.mp4"], "--from-video /no/such.mp4: no such file"),
+    # out of range
+    (["emulate-teensy", "--delay", "1e9"], "argument --delay: 1e9; allowed: 0 to 1 s"),
+    (["emulate-teensy", "--duration", "0"], "argument --duration: 0; allowed: > 0 and up to 86400 s"),
+    (["emulate-teensy", "--unplug-at", "-3"], "argument --unplug-at: -3; allowed: > 0 and up to 86400 s"),
+    (["detector", "eval", "--data", "set", "--input-size", "100"], "allowed: a multiple of 32 in 64-1280"),
+    (["plug", "--scenario-text", "{detect_every: 0}"], "detect_every = 0; allowed: 1 to 30 frames"),
+    (["heart", "--scenario-text", "{camera: {fps: 500}}"], "camera.fps = 500.0; allowed: 1 to 240 Hz"),
+    (
+        ["heart", "--scenario-text", "{station: {backend: moon}}"],
+        "station.backend = 'moon'; allowed: 'simulated'",
+    ),
+    (["config", "moon"], "argument what: invalid choice: 'moon'"),
+    # a key given twice: the last would have won without a word
+    (["heart", "--scenario-text", "{gain: 3, gain: 5}"], "--scenario-text: gain: given twice (line 1)"),
+    (["plug", "--scenario-text", "{socket: {friction: 0.2, friction: 0.4}}"], "friction: given twice"),
+    # outputs: regular files and folders only, checked before any work
+    (["heart", "--json", "/dev/null"], "--json /dev/null: not a regular file"),
+    (["campaign", "heart", "--json", "/proc/x"], "--json /proc/x: its folder takes no new file"),
+    (["show", "--record", "/dev/null"], "--record /dev/null: not a regular file"),
+    (["detector", "eval", "--data", "/etc", "--json", "/dev/zero"], "no images/test folder"),
+    (["plug", "--model", "/etc/hostname"], "--model /etc/hostname: allowed: an ONNX model (.onnx)"),
 ]
 
 
@@ -383,3 +413,143 @@ def test_short_heart_run_to_a_fresh_folder_still_works(run_cli, tmp_path):
     )  # fmt: skip
     assert status == 0, err
     assert json.loads((tmp_path / "c" / "h.json").read_text())["status"] == "complete"
+
+
+def test_a_robot_yaml_with_a_key_twice_is_refused(run_cli, tmp_path):
+    path = robot_yaml(tmp_path, "limits: {spring_travel: 0.02}\nlimits: {spring_travel: 0.03}\n")
+    status, _, err = run_cli("fk", "--q", Q, "--robot", path)
+    assert status == 2 and "--robot: limits: given twice (line 2)" in err
+
+
+def test_a_model_with_other_classes_is_refused_before_any_trial(run_cli, tmp_path):
+    """A 3-class network where the socket/plug pair is expected: refused when loaded, before a trial."""
+    from yolo_stand_in import write_stand_in_onnx
+
+    model = write_stand_in_onnx(tmp_path / "three.onnx", 320, num_classes=3)
+    out = tmp_path / "out"
+    status, _, err = run_cli("plug", "--model", model, "--trials", "1", "--out", out)
+    assert status == 2 and "outputs 3 classes; it is used with 2 (socket, plug)" in err, err
+    assert not out.exists()
+
+
+def _tiny_set(folder, label="0 0.5 0.5 0.2 0.2", names=("socket", "plug"), image=True):
+    import cv2
+    import numpy as np
+
+    (folder / "images" / "test").mkdir(parents=True)
+    (folder / "labels" / "test").mkdir(parents=True)
+    (folder / "data.yaml").write_text(f"names: {list(names)}\n")
+    if image:
+        cv2.imwrite(str(folder / "images" / "test" / "a.jpg"), np.full((48, 64, 3), 90, np.uint8))
+    if label is not None:
+        (folder / "labels" / "test" / "a.txt").write_text(label + "\n")
+    return folder
+
+
+@pytest.mark.parametrize(
+    "kind, message",
+    [
+        ("no labels", "no labels in labels/test"),
+        ("class 7", "a.txt:1: '7 0.5 0.5 0.2 0.2'; allowed: CLASS X Y W H with CLASS 0-1 (socket, plug)"),
+        ("other classes", "data.yaml names ['cat', 'dog']; allowed: the model's classes ['socket', 'plug']"),
+        ("corrupt image", "images/test/b.jpg is not a readable image"),
+        ("box outside", "a.txt:1: '0 1.5 0.5 0.2 0.2'"),
+    ],
+)
+def test_detector_eval_checks_the_set_against_the_model(run_cli, tmp_path, kind, message):
+    data = {
+        "no labels": lambda: _tiny_set(tmp_path / "s", label=None),
+        "class 7": lambda: _tiny_set(tmp_path / "s", label="7 0.5 0.5 0.2 0.2"),
+        "other classes": lambda: _tiny_set(tmp_path / "s", names=("cat", "dog")),
+        "corrupt image": lambda: _tiny_set(tmp_path / "s"),
+        "box outside": lambda: _tiny_set(tmp_path / "s", label="0 1.5 0.5 0.2 0.2"),
+    }[kind]()
+    if kind == "corrupt image":
+        (data / "images" / "test" / "b.jpg").write_bytes(b"\xff\xd8 not a jpeg")
+    status, out, err = run_cli("detector", "eval", "--data", data, "--json", tmp_path / "f.json")
+    assert status == 2 and message in err, err
+    assert not (tmp_path / "f.json").exists()
+
+
+def test_from_video_on_a_folder_without_images_is_refused(run_cli, tmp_path):
+    (tmp_path / "empty").mkdir()
+    status, _, err = run_cli("dataset", "--out", tmp_path / "set", "--from-video", tmp_path / "empty")
+    assert status == 2 and "a folder with no image" in err
+
+
+def test_a_camera_file_that_is_not_a_video_is_refused_before_the_emulator_starts(run_cli, tmp_path):
+    import os
+
+    from conftest import descendants
+
+    fake = tmp_path / "camera.mp4"
+    fake.write_text("not a video")
+    before = descendants(os.getpid())
+    status, _, err = run_cli("heart", "--hardware", "--port", "emulator", "--camera", fake, "--out", tmp_path)
+    assert status == 2 and "--camera" in err and "not a video OpenCV can read" in err
+    assert descendants(os.getpid()) <= before  # no emulator was spawned
+    assert not (tmp_path / "teensy-emulator").exists()
+
+
+def test_show_on_a_busy_port_is_refused(run_cli):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        if port < 1024:
+            pytest.skip("the system gave a privileged port")
+        status, _, err = run_cli("show", "--port", port, "--duration", "0.1")
+    assert status == 2 and f"--port {port}: in use" in err
+
+
+def test_a_json_file_on_a_character_device_leaves_the_device_alone(run_cli, tmp_path):
+    import os
+    import stat
+
+    status, _, err = run_cli("velocity", "--out", tmp_path, "--json", "/dev/null")
+    assert status == 2 and "not a regular file" in err
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+@pytest.fixture
+def toy(monkeypatch):
+    from diagrams.experiments import registry
+
+    monkeypatch.setitem(registry.EXPERIMENTS, "toy", "toy_experiment")
+
+
+def test_a_rerun_moves_the_earlier_run_aside_and_loses_nothing(run_cli, tmp_path, toy):
+    out = tmp_path / "out"
+    assert run_cli("toy", "--trials", "2", "--jobs", "1", "--out", out)[0] == 0
+    first = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and p.name != ".ckm-lock"}
+    assert set(first) == {"walk.json", "walk_1d_1.json", "walk_1d_2.json", "walk_2d_1.json", "walk_2d_2.json"}
+    status, _, _ = run_cli(
+        "toy", "--trials", "2", "--jobs", "1", "--out", out, "--scenario-text", "{step: 9}"
+    )
+    assert status == 2  # refused: nothing moved, nothing written
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.name in first} == first
+    status, _, err = run_cli(
+        "toy", "--trials", "1", "--seed", "5", "--dims", "1", "--jobs", "1", "--out", out
+    )
+    assert status == 0, err
+    (aside,) = out.glob("earlier-*")
+    assert f"moved the earlier run's files in {out} to {aside}" in err
+    assert {p.name: p.read_bytes() for p in aside.iterdir()} == first  # every earlier file, unchanged
+    assert json.loads((out / "walk.json").read_text())["planned_trials"] == 1
+    assert sorted(p.name for p in out.glob("walk*")) == ["walk.json", "walk_1d_1.json"]  # this run's alone
+
+
+def test_a_second_run_on_a_held_folder_is_refused_with_the_holder_s_pid(run_cli, tmp_path, toy):
+    import os
+
+    from diagrams import outputs
+
+    out = tmp_path / "out"
+    with outputs.hold(out):
+        for argv in (["toy"], ["campaign", "toy"]):
+            status, _, err = run_cli(*argv, "--trials", "1", "--jobs", "1", "--out", out)
+            assert status == 2 and f"--out {out}: in use by another ckm run (pid {os.getpid()})" in err, err
+    assert not (out / "walk.json").exists() and not (out / "trials").exists()
+    assert run_cli("toy", "--trials", "1", "--jobs", "1", "--out", out)[0] == 0  # free again

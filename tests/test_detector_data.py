@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
+from yolo_stand_in import write_known_boxes_onnx
 
 from ckm_drake.socket_plug import (
     BLADE_SPACING,
@@ -17,7 +18,6 @@ from ckm_drake.socket_plug import (
     plug_parts,
     receptacle_parts,
 )
-from ckm_drake.yolo_stand_in import write_known_boxes_onnx
 from diagrams.experiments.detector.dataset import (
     DatasetConfig,
     boxes_from_labels,

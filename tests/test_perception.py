@@ -10,11 +10,11 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from yolo_stand_in import write_known_boxes_onnx, write_stand_in_darknet, write_stand_in_onnx
 
 from ckm_drake.images import image_to_rgb, rgb_to_image
 from ckm_drake.laser_dot import detect_laser_dot
 from ckm_drake.yolo import ModelError, YoloModel, decode, letterbox, non_max_suppression
-from ckm_drake.yolo_stand_in import write_known_boxes_onnx, write_stand_in_darknet, write_stand_in_onnx
 from hardware_interface.cameras import CameraError, OpenCvCamera
 from systems.camera_source import CameraSource
 from systems.laser_dot_detector import LaserDotDetector

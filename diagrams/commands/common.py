@@ -11,7 +11,9 @@ def robot_params(args):
 
     if getattr(args, "robot", None) is None:
         return None
-    existing_file("--robot", args.robot)
+    from diagrams.scenario_yaml import check_unique_keys
+
+    check_unique_keys("--robot", existing_file("--robot", args.robot).read_text())
     try:
         return load_robot_params(args.robot)
     except Exception as e:  # noqa: BLE001 - YAML syntax, unknown fields, wrong types and bad values alike

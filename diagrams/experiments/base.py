@@ -47,6 +47,9 @@ class Experiment:
     """What one trial is called in help and progress ('run' for the heart)."""
     files: str = ""
     """The trials' files, for the line that says what was written."""
+    output_globs: tuple[str, ...] = ()
+    """Every file a batch of this experiment writes in its folder (globs): a rerun moves an earlier run's
+    aside before it writes."""
     success_means: str = ""
     """What a successful trial is, for a campaign's summary."""
     campaign_metrics: tuple[str, ...] = ()
@@ -118,7 +121,3 @@ class Experiment:
     def demo(self, out: Path, jobs: int, robot) -> tuple[dict, str]:
         """This experiment's part of ``ckm demo``: (payload, text)."""
         raise NotImplementedError
-
-    def extra_files(self, trials: list[Trial]) -> list[str]:
-        """Globs of files the batch writes besides ``json_name`` and each trial's ``{tag}.*``."""
-        return []

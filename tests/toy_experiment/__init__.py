@@ -29,6 +29,7 @@ class Walk(Experiment):
     json_name = "walk.json"
     payload_name = "random_walk"
     files = "walk_*.json"
+    output_globs = ("walk_*.json",)
     success_means = "the walk ends within tolerance of its start"
     campaign_metrics = ("distance",)
     station = False

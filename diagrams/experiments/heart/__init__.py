@@ -32,6 +32,7 @@ class Heart(Experiment):
     payload_name = "heart_tracking"
     unit = "run"
     files = "heart_*.csv/.png/.html"
+    output_globs = ("heart_*.csv", "heart_*.png", "heart_*.html", "teensy.log")
     success_means = "RMSE below the paper's for its point count"
     campaign_metrics = (
         "rmse",
@@ -69,9 +70,6 @@ class Heart(Experiment):
 
     def tag(self, case: dict, k: int) -> str:
         return f"heart_{case['points']}_run{k + 1}"
-
-    def extra_files(self, trials: list[Trial]) -> list[str]:
-        return sorted({f"heart_{t.case['points']}.png" for t in trials})
 
     def prepare(self, scenario, hardware=None, progress=None):
         from diagrams.experiments.heart.experiment import calibrate

@@ -18,6 +18,7 @@ class Plug(Experiment):
     json_name = "plug.json"
     payload_name = "eye_in_hand_plug"
     files = "*_trial*.csv/.png/.html"
+    output_globs = ("unplug_trial*", "plugin_trial*", "teensy.log")
     success_means = "the task done, judged from the plant's end state"
     campaign_metrics = ("time_s", "max_insertion_mm", "estimate_error.tip_rms_mm", "real_time_factor")
     defaults_text = "the PlugScenario's values"

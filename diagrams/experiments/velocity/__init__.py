@@ -14,6 +14,7 @@ class Velocity(Experiment):
     json_name = "velocity_kinematics.json"
     payload_name = "velocity_kinematics"
     files = "velocity_kinematics.csv/.png"
+    output_globs = ("velocity_kinematics.*",)
     success_means = "every closed-loop run's largest error below the paper's largest in its direction"
     campaign_metrics = ("closed_loop_max_error_mm", "open_loop_max_error_mm")
     default_trials = 1
@@ -59,9 +60,6 @@ class Velocity(Experiment):
 
     def tag(self, case: dict, k: int) -> str:
         return f"velocity_{case['direction'][1]}_{k + 1}"
-
-    def extra_files(self, trials: list[Trial]) -> list[str]:
-        return ["velocity_kinematics.csv", "velocity_kinematics.png"]
 
     def run_trial(self, trial: Trial, prepared, out_dir: Path, hardware=None, progress=None) -> dict:
         from diagrams.experiments.velocity.report import RUNS
