@@ -20,11 +20,15 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=12, help="heart runs (42 points, the whole heart)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--engines", default="local,ray")
+    parser.add_argument(
+        "--scenario-text", default="", help="heart scenario fields (default: the whole heart)"
+    )
     args = parser.parse_args()
     for engine in args.engines.split(","):
         with tempfile.TemporaryDirectory() as out:
             argv = [sys.executable, "-m", "diagrams.cli", "campaign", "heart", "--trials", str(args.trials),
                     "--jobs", str(args.jobs), "--engine", engine, "--out", out]  # fmt: skip
+            argv += ["--scenario-text", args.scenario_text] if args.scenario_text else []
             t = time.perf_counter()
             subprocess.run(argv, check=True, capture_output=True)
             wall = time.perf_counter() - t

@@ -7,7 +7,7 @@ batch FK > 1e6 configurations per second)
 import time
 
 import numpy as np
-from _timing import median_seconds
+from _timing import median_seconds, size
 
 from ckm_drake.kinematics import Coordinates, arc_to_bending_config, forward_kinematics, tool_jacobian
 from ckm_drake.params import PAPER_START_Q, RobotParams
@@ -49,17 +49,17 @@ def main() -> None:
     print(f"finite-difference Jacobian (12 FK calls):     {fd:8.1f} us median")
     print(f"speed-up of analytic over finite differences: {fd / fkj:8.1f} x")
     rng = np.random.default_rng(0)
-    for n in (10_000, 1_000_000):
+    for n in (size(10_000, 100), size(1_000_000, 1000)):
         U = rng.uniform(-4.0, 4.0, (n, 6))
         forward_kinematics(params, U[:10], Coordinates.BENDING)
         t = time.perf_counter()
         forward_kinematics(params, U, Coordinates.BENDING)
         rate = n / (time.perf_counter() - t)
         print(f"batch FK over {n:>9,d} configurations:     {rate:10.3g} configurations/s (target > 1e6)")
-    U = rng.uniform(-4.0, 4.0, (100_000, 6))
+    U = rng.uniform(-4.0, 4.0, (size(100_000, 100), 6))
     t = time.perf_counter()
     tool_jacobian(params, U, Coordinates.BENDING)
-    rate = 1e5 / (time.perf_counter() - t)
+    rate = len(U) / (time.perf_counter() - t)
     print(f"batch FK + Jacobian over 100,000:            {rate:10.3g} configurations/s")
 
 

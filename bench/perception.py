@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from _timing import median_seconds
+from _timing import size as smoke_size
 from pydrake.geometry import Box, Cylinder
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
@@ -100,10 +101,10 @@ def main() -> None:
 
         meta = json.loads(shipped.with_suffix(".json").read_text())
         model = YoloModel(shipped, meta["classes"], input_size=meta["input_size"], score_threshold=0.4)
-        for _ in range(10):
+        for _ in range(smoke_size(10, 1)):
             model.detect(frame)
         times = []
-        for _ in range(300):
+        for _ in range(smoke_size(300)):
             start = time.perf_counter()
             model.detect(frame)
             times.append(time.perf_counter() - start)

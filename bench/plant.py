@@ -7,6 +7,7 @@ Run: .venv/bin/python bench/plant.py   (target: at least 3x real time at 2 ms)
 import time
 
 import numpy as np
+from _timing import SMOKE, size
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -29,7 +30,7 @@ def build(**kw):
     return diagram, simulator, simulator.get_mutable_context()
 
 
-def tendon_rtf(time_step: float, duration: float = 5.0) -> float:
+def tendon_rtf(time_step: float, duration: float = 0.1 if SMOKE else 5.0) -> float:
     diagram, simulator, context = build(time_step=time_step)
     diagram.GetInputPort("robot.slider_command").FixValue(context, SETPOINTS)
     simulator.Initialize()
@@ -38,7 +39,7 @@ def tendon_rtf(time_step: float, duration: float = 5.0) -> float:
     return duration / (time.perf_counter() - t)
 
 
-def kinematic_updates_per_second(n: int = 2000) -> float:
+def kinematic_updates_per_second(n: int = size(2000, 20)) -> float:
     diagram, simulator, context = build(mode="kinematic")
     port = diagram.GetInputPort("robot.bending_command")
     out = diagram.GetOutputPort("truth.X_WT")  # the kinematic station has no estimate
@@ -55,7 +56,7 @@ def settling_time(tolerance: float = 0.02) -> float:
     diagram.GetInputPort("robot.slider_command").FixValue(context, SETPOINTS)
     port = diagram.GetOutputPort("robot.estimated_bending")
     times, values = [], []
-    for k in range(1, 201):
+    for k in range(1, size(201, 6)):
         simulator.AdvanceTo(0.02 * k)
         times.append(context.get_time())
         values.append(port.Eval(context).copy())
