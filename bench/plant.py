@@ -42,7 +42,7 @@ def tendon_rtf(time_step: float, duration: float = 0.1 if SMOKE else 5.0) -> flo
 def kinematic_updates_per_second(n: int = size(2000, 20)) -> float:
     diagram, simulator, context = build(mode="kinematic")
     port = diagram.GetInputPort("robot.bending_command")
-    out = diagram.GetOutputPort("truth.X_WT")  # the kinematic station has no estimate
+    out = diagram.GetOutputPort("robot.X_WT")
     t = time.perf_counter()
     for k in range(n):
         port.FixValue(context, U * np.sin(k / n))

@@ -121,7 +121,6 @@ def test_eye_in_hand_chain_converges_on_the_kinematic_station():
     own constant-curvature estimate of the commanded bending (the jointed model differs by millimetres)."""
     from ckm_drake.plant import PlantParams
     from diagrams.stations.sim import make_sim_station
-    from systems.arc_forward_kinematics import ArcForwardKinematics
 
     X_TC = RigidTransform(RollPitchYaw(np.radians([0.0, 0.0, 60.0])), [0.03, 0.0, 0.02])
     u_goal = np.array([1.5, -1.0, -0.8, 1.2, 0.6, 0.4])
@@ -139,14 +138,12 @@ def test_eye_in_hand_chain_converges_on_the_kinematic_station():
     vk = builder.AddSystem(
         VelocityKinematics(ROBOT, np.zeros(6), task=Task.GEOMETRIC, period=0.01, X_TE=X_TC.GetAsMatrix4())
     )
-    estimate = builder.AddSystem(ArcForwardKinematics(ROBOT))
     builder.Connect(station.GetOutputPort("truth.X_WT"), camera.GetInputPort("X_WT"))
     builder.Connect(camera.GetOutputPort("features"), servo.GetInputPort("features"))
     builder.Connect(camera.GetOutputPort("depths"), servo.GetInputPort("depths"))
     builder.Connect(servo.GetOutputPort("V_C"), to_base.GetInputPort("V_C"))
-    builder.Connect(estimate.GetOutputPort("X_WT"), to_base.GetInputPort("X_WT"))
+    builder.Connect(station.GetOutputPort("robot.X_WT"), to_base.GetInputPort("X_WT"))  # commanded, CC
     builder.Connect(to_base.GetOutputPort("V_WC"), vk.GetInputPort("task_velocity"))
-    builder.Connect(vk.GetOutputPort("arc_parameters"), estimate.GetInputPort("arc_parameters"))
     builder.Connect(vk.GetOutputPort("configuration"), station.GetInputPort("robot.bending_command"))
     diagram = builder.Build()
     desired_port = servo.GetInputPort("desired_features")

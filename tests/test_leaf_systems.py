@@ -206,3 +206,23 @@ def test_camera_sampler_holds_the_frame_and_its_time_without_feedthrough():
     simulator.AdvanceTo(0.71)
     assert sampler.GetOutputPort("image_time").Eval(ctx)[0] == pytest.approx(0.7)
     assert (sampler.GetOutputPort("rgb_image").Eval(ctx).data == 7).all()
+
+
+def test_the_kinematic_station_estimates_the_tip_from_the_commanded_bending():
+    """Kinematic mode has no sliders: its robot.* outputs are the command and its constant-curvature pose,
+    the same output names as the tendon mode's, beside the jointed chain's truth."""
+    from ckm_drake.plant import PlantParams
+    from diagrams.stations.sim import make_sim_station
+
+    station, _ = make_sim_station(ROBOT, PlantParams(mode="kinematic"))
+    tendon, _ = make_sim_station(ROBOT, PlantParams())
+    outputs = {station.get_output_port(k).get_name() for k in range(station.num_output_ports())}
+    assert outputs == {tendon.get_output_port(k).get_name() for k in range(tendon.num_output_ports())}
+    ctx = station.CreateDefaultContext()
+    u = np.array([2.0, -1.0, 1.5, 0.5, -0.8, 1.2])
+    station.GetInputPort("robot.bending_command").FixValue(ctx, u)
+    np.testing.assert_array_equal(station.GetOutputPort("robot.estimated_bending").Eval(ctx), u)
+    X = station.GetOutputPort("robot.X_WT").Eval(ctx).GetAsMatrix4()
+    np.testing.assert_allclose(X, forward_kinematics(ROBOT, u, Coordinates.BENDING), atol=1e-12)
+    truth = station.GetOutputPort("truth.X_WT").Eval(ctx).translation()
+    assert 0 < np.linalg.norm(truth - X[:3, 3]) < 0.02  # the jointed chain: millimetres off the arcs

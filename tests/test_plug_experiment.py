@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from ckm_drake.plug_task import Phase
+from ckm_drake.socket_plug import BLADE_LENGTH
 from diagrams.experiments.plug.scenario import DEFAULT_MODEL
-
-REASONS = {"", "missed grasp", "jam", "drop", "lost detection"}
 
 
 @pytest.mark.skipif(not DEFAULT_MODEL.exists(), reason=f"no shipped detector at {DEFAULT_MODEL}")
@@ -25,22 +24,23 @@ def test_a_plugin_trial_aligns_through_the_camera_and_reports_its_outcome(run_cl
     result = payload["results"]["plugin"]
     assert result["trials"] == 1 and payload["status"] == "complete"
     trial = result["trials_run"][0]
-    assert trial["reason"] in REASONS or trial["reason"].startswith("timeout")
-    assert trial["success"] == (trial["reason"] == "")
+    # seed 3 is a success (the simulation is deterministic): every phase in order, the blades home
+    assert trial["success"] and trial["reason"] == "" and trial["phase_reached"] == "done"
+    assert result["successes"] == 1 and result["failures"] == {}
     assert "Table 5" in out and "paper" in out
     with open(tmp_path / "plugin_trial1.csv") as f:
         rows = list(csv.DictReader(f))
     phase = np.array([float(r["phase"]) for r in rows])
     visited = [int(p) for k, p in enumerate(phase) if k == 0 or p != phase[k - 1]]
-    assert visited[:3] == [Phase.SETTLE, Phase.DETECT, Phase.ALIGN]  # in order, none skipped
-    if (
-        Phase.STROKE in visited
-    ):  # aligned: the tracking point within tolerance of its goal, through the camera
-        k = int(np.argmax(phase == Phase.STROKE))
-        du, dv = float(rows[k]["du_px"]), float(rows[k]["dv_px"])
-        assert np.hypot(du, dv) < 1.5 + 0.5
-    else:
-        assert trial["reason"] in ("lost detection", "timeout (detect)", "timeout (align)")
+    assert visited == [Phase.SETTLE, Phase.DETECT, Phase.ALIGN, Phase.STROKE, Phase.GRIP, Phase.RETREAT,
+                       Phase.DONE]  # fmt: skip
+    k = int(np.argmax(phase == Phase.STROKE))  # aligned through the camera: the point at its goal
+    assert np.hypot(float(rows[k - 1]["du_px"]), float(rows[k - 1]["dv_px"])) < 1.5
+    insertion = np.array([float(r["insertion_m"]) for r in rows])
+    assert insertion[-1] >= 0.9 * BLADE_LENGTH and trial["insertion_depth_mm"] == pytest.approx(
+        insertion[-1] * 1000, abs=0.5
+    )
+    assert float(rows[-1]["valve"]) == 0.0 and float(rows[-1]["grasp"]) == 0.0  # let go, and left it in
 
 
 def test_the_unplug_align_goal_keeps_the_plug_inside_the_depth_range():

@@ -6,7 +6,8 @@ The station exports what the hardware can measure, under the hardware station's 
 - input ``robot.slider_command``: 9 slider set-points [m] (tendon mode), or ``robot.bending_command``:
   6 bending coordinates [1/m] (kinematic mode, for drawing);
 - outputs ``robot.slider_status`` (9 [m]: the slider joints' positions), ``robot.estimated_bending``
-  (6 [1/m]) and ``robot.X_WT`` (tip pose), both from the sliders by the same ``SliderStateEstimator`` as on
+  (6 [1/m]) and ``robot.X_WT`` (tip pose); in kinematic mode the commanded bending and its constant-curvature
+  pose, in tendon mode both from the sliders by the same ``SliderStateEstimator`` as on
   the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time`` (and
   ``camera0.depth_image`` when the camera has depth), and the optional input ``camera0.enabled`` (0: no
   image is taken, none rendered; the last is held; not on a windowed camera, which has no sampler).
@@ -22,11 +23,13 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Multiplexer
+from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, PassThrough
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from ckm_drake.kinematics import Coordinates
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import CkmPlant, PlantParams, add_ckm_plant
+from systems.arc_forward_kinematics import ArcForwardKinematics
 from systems.bending_to_joint_positions import BendingToJointPositions
 from systems.ckm_state_reader import CkmStateReader
 from systems.sim_camera import SimCameraConfig, add_sim_camera
@@ -85,6 +88,15 @@ def add_sim_station(
         builder.Connect(reader.GetOutputPort("slider_positions"), estimator.GetInputPort("slider_status"))
         builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
         builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
+    else:  # what it knows without sliders: the bending it was commanded, through constant curvature
+        estimate = builder.AddNamedSystem(
+            "robot.commanded_pose", ArcForwardKinematics(robot, Coordinates.BENDING)
+        )
+        builder.ConnectInput("robot.bending_command", estimate.GetInputPort("bending"))
+        command = builder.AddNamedSystem("robot.commanded_bending", PassThrough(2 * robot.num_modules))
+        builder.ConnectInput("robot.bending_command", command.get_input_port())
+        builder.ExportOutput(command.get_output_port(), "robot.estimated_bending")
+        builder.ExportOutput(estimate.GetOutputPort("X_WT"), "robot.X_WT")
     moving = scene(builder, ckm) if scene is not None else None  # what moves in view, if the scene says
     if camera is not None:
         rgb, stamp, *depth = add_sim_camera(builder, plant, scene_graph, camera, "camera0", moving)
