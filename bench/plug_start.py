@@ -16,7 +16,7 @@ import time
 
 CHILD = """
 import json, sys, time
-from diagrams.experiments.plug.experiment import nominal_start
+from diagrams.experiments.plug.trial import nominal_start
 from diagrams.experiments.plug.scenario import load_scenario
 s = load_scenario(sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] else None)
 t0 = time.perf_counter()

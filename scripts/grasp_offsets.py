@@ -16,9 +16,10 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 from ckm_drake.socket_plug import BLADE_LENGTH  # noqa: E402
-from diagrams.experiments.plug.experiment import draw_trial, held_plug_mask  # noqa: E402
+from diagrams.experiments.plug.experiment import held_plug_mask  # noqa: E402
 from diagrams.experiments.plug.scenario import load_scenario  # noqa: E402
 from diagrams.experiments.plug.scene import R_PH, X_PH  # noqa: E402
+from diagrams.experiments.plug.trial import draw_trial  # noqa: E402
 
 
 def right_edge(mask: np.ndarray) -> np.ndarray:

@@ -22,12 +22,13 @@ from pydrake.math import RollPitchYaw
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 from ckm_drake.images import image_to_rgb  # noqa: E402
-from diagrams.experiments.plug.experiment import X_TC, X_TG, load_model, run_trial, target_offset  # noqa: E402
+from diagrams.experiments.plug.experiment import load_model, run_trial  # noqa: E402
 from diagrams.experiments.plug.scenario import (
     DEFAULT_MODEL,  # noqa: E402
     load_scenario,  # noqa: E402
 )
 from diagrams.experiments.plug.scene import X_PH  # noqa: E402
+from diagrams.experiments.plug.trial import X_TC, X_TG, target_offset  # noqa: E402
 
 COLUMNS = [
     "t",

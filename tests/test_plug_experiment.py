@@ -65,8 +65,8 @@ def test_the_extended_gripper_rig_shortens_the_blind_end_of_the_unplug_stroke():
     blind, is 2.3 cm long instead of the default rig's 8.2 cm."""
     from pathlib import Path
 
-    from diagrams.experiments.plug.experiment import X_TC, X_TG, nominal_start, target_offset
     from diagrams.experiments.plug.scenario import load_scenario
+    from diagrams.experiments.plug.trial import X_TC, X_TG, nominal_start, target_offset
 
     def face_z_at_grasp(s) -> float:
         X_CG = (X_TC(s).inverse() @ X_TG(s)).GetAsMatrix4()
@@ -87,8 +87,8 @@ def test_a_held_plug_is_off_only_where_parallel_jaws_let_it_be():
     about x and z; it sits off along x and z (within grasp_jitter) and pivots about y (grasp_jitter_deg)."""
     from pydrake.math import RollPitchYaw
 
-    from diagrams.experiments.plug.experiment import draw_trial
     from diagrams.experiments.plug.scenario import load_scenario
+    from diagrams.experiments.plug.trial import draw_trial
 
     s = load_scenario()
     offsets, turns = [], []

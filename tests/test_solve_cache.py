@@ -42,7 +42,7 @@ def test_the_plug_start_is_searched_once_then_read_from_disk(cache, monkeypatch)
     """A new process (the in-memory starts cleared) gets the same start without one IK solve; a changed
     start distance is another problem, searched again."""
     from ckm_drake.arc import UnreachableError
-    from diagrams.experiments.plug import experiment
+    from diagrams.experiments.plug import trial as experiment
     from diagrams.experiments.plug.scenario import load_scenario
 
     calls = []

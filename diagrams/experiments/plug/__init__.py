@@ -56,13 +56,14 @@ class Plug(Experiment):
         return case["task"]
 
     def check_before_start(self, scenario) -> None:
-        from diagrams.experiments.plug.experiment import load_model, nominal_start
+        from diagrams.experiments.plug.experiment import load_model
+        from diagrams.experiments.plug.trial import nominal_start
 
         load_model(scenario.model_path, scenario)  # the model against the classes it is used with
         nominal_start(scenario)  # the socket must be reachable
 
     def prepare(self, scenario, hardware=None, progress=None):
-        from diagrams.experiments.plug.experiment import nominal_start, solved_starts
+        from diagrams.experiments.plug.trial import nominal_start, solved_starts
 
         nominal_start(scenario)
         return solved_starts()  # the workers use these, not a search of their own
@@ -72,9 +73,10 @@ class Plug(Experiment):
 
     def run_trial(self, trial: Trial, prepared, out_dir: Path, hardware=None, progress=None) -> dict:
         from diagrams import runner
-        from diagrams.experiments.plug.experiment import adopt_starts, load_model, log_inputs
+        from diagrams.experiments.plug.experiment import load_model, log_inputs
         from diagrams.experiments.plug.experiment import run_trial as run_plug_trial
         from diagrams.experiments.plug.report import plot_trial
+        from diagrams.experiments.plug.trial import adopt_starts
 
         s = trial.scenario
         adopt_starts(prepared or {})
