@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 from pathlib import Path
 
 
@@ -62,11 +63,17 @@ class Experiment:
     defaults_text: str = ""
     """Where the scenario's defaults come from, for ``--scenario``'s help."""
 
+    scenario: str = ""
+    """Where the scenario type is, 'module:Class'; the module's ``validate_scenario`` checks one (or
+    override ``scenario_type`` and ``validate``)."""
+
     def scenario_type(self) -> type:
-        raise NotImplementedError
+        module, name = self.scenario.split(":")
+        return getattr(importlib.import_module(module), name)
 
     def validate(self, scenario) -> None:
         """Raises ValueError with one line naming the first bad field, its value and what is allowed."""
+        importlib.import_module(self.scenario.split(":")[0]).validate_scenario(scenario)
 
     def add_options(self, parser: argparse.ArgumentParser, campaign: bool) -> None:
         """The experiment's own options (its cases), on ``ckm NAME`` and ``ckm campaign NAME``."""

@@ -28,6 +28,7 @@ def parse_points(text: str) -> list[int]:
 class Heart(Experiment):
     name = "heart"
     help = "eye-to-hand heart tracking, simulated (section 3.3, Table 4)"
+    scenario = "diagrams.experiments.heart.scenario:HeartScenario"
     json_name = "heart.json"
     payload_name = "heart_tracking"
     unit = "run"
@@ -43,16 +44,6 @@ class Heart(Experiment):
         "real_time_factor",
     )
     defaults_text = "diagrams/scenarios/heart.yaml's values"
-
-    def scenario_type(self) -> type:
-        from diagrams.experiments.heart.scenario import HeartScenario
-
-        return HeartScenario
-
-    def validate(self, scenario) -> None:
-        from diagrams.experiments.heart.scenario import validate_scenario
-
-        validate_scenario(scenario)
 
     def add_options(self, parser, campaign: bool) -> None:
         default = "42" if campaign else "all"

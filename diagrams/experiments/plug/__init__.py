@@ -15,6 +15,7 @@ on which trials its process ran before)."""
 class Plug(Experiment):
     name = "plug"
     help = "eye-in-hand unplug and plug-in, simulated (section 3.4, Table 5)"
+    scenario = "diagrams.experiments.plug.scenario:PlugScenario"
     json_name = "plug.json"
     payload_name = "eye_in_hand_plug"
     files = "*_trial*.csv/.png/.html"
@@ -22,16 +23,6 @@ class Plug(Experiment):
     success_means = "the task done, judged from the plant's end state"
     campaign_metrics = ("time_s", "max_insertion_mm", "estimate_error.tip_rms_mm", "real_time_factor")
     defaults_text = "the PlugScenario's values"
-
-    def scenario_type(self) -> type:
-        from diagrams.experiments.plug.scenario import PlugScenario
-
-        return PlugScenario
-
-    def validate(self, scenario) -> None:
-        from diagrams.experiments.plug.scenario import validate_scenario
-
-        validate_scenario(scenario)
 
     def add_options(self, parser, campaign: bool) -> None:
         parser.add_argument(

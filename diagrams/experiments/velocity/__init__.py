@@ -11,6 +11,7 @@ DIRECTIONS = ("+y", "+x")
 class Velocity(Experiment):
     name = "velocity"
     help = "the paper's velocity-kinematics simulation (section 3.2, Table 3)"
+    scenario = "diagrams.experiments.velocity.scenario:VelocityScenario"
     json_name = "velocity_kinematics.json"
     payload_name = "velocity_kinematics"
     files = "velocity_kinematics.csv/.png"
@@ -21,16 +22,6 @@ class Velocity(Experiment):
     randomized = False
     station = False
     defaults_text = "the VelocityScenario's values"
-
-    def scenario_type(self) -> type:
-        from diagrams.experiments.velocity.scenario import VelocityScenario
-
-        return VelocityScenario
-
-    def validate(self, scenario) -> None:
-        from diagrams.experiments.velocity.scenario import validate_scenario
-
-        validate_scenario(scenario)
 
     def add_options(self, parser, campaign: bool) -> None:
         parser.add_argument(
