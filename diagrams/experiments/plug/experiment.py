@@ -148,7 +148,7 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     builder.Connect(detector.GetOutputPort("detections"), tracker.GetInputPort("detections"))
     builder.Connect(station.GetOutputPort("camera0.image_time"), tracker.GetInputPort("image_time"))
     sequencer = builder.AddNamedSystem(
-        "control.sequencer", PlugTaskSequencer(task_config(s, trial.task), X_TC(s), period=1.0 / s.servo_rate)
+        "control.sequencer", PlugTaskSequencer(task_config(s, trial.task), X_TC(s), period=frame)
     )
     builder.Connect(tracker.GetOutputPort("target"), sequencer.GetInputPort("target"))
     builder.Connect(station.GetOutputPort("robot.X_WT"), sequencer.GetInputPort("X_WT"))

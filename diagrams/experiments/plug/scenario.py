@@ -124,8 +124,6 @@ class PlugScenario:
     detect_every: int = param(3, unit="frames", range=(1, 30))
     """YOLO runs on every this many camera frames (10 Hz at 30 fps); on the frames between, the tracker
     follows the target's own features inside its last box, moved with them (as when YOLO misses a frame)."""
-    servo_rate: float = param(30.0, unit="Hz", range=(1.0, 240.0))
-    """Rate of the task sequencer and its servo [Hz] (the camera's frame rate)."""
     control_rate: float = param(100.0, unit="Hz", range=(1.0, 1000.0))
     """Rate of the velocity kinematics and the cable mapper [Hz]."""
     slider_max_rate: float = param(0.05, unit="m/s", range=(0.0001, 0.2))
