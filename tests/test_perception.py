@@ -178,6 +178,17 @@ def test_the_model_keeps_weak_boxes_above_its_score_threshold_and_suppresses_by_
     assert sorted(round(d.score, 2) for d in dets) == [0.3, 0.7, 0.8, 0.9]
 
 
+def test_a_model_is_checked_against_its_classes_and_input_when_loaded(tmp_path):
+    rows = [[60, 60, 40, 40, 0.9, 0.1, 0.0]]  # three class scores
+    three = write_known_boxes_onnx(tmp_path / "three.onnx", 320, rows)
+    with pytest.raises(ModelError, match=r"outputs 3 classes; it is used with 2 \(socket, plug\)"):
+        YoloModel(three, ["socket", "plug"], input_size=320)
+    assert YoloModel(three, ["a", "b", "c"], input_size=320).detect(np.zeros((320, 320, 3), np.uint8))
+    grey = write_known_boxes_onnx(tmp_path / "grey.onnx", 320, [r[:6] for r in rows], channels=1)
+    with pytest.raises(ModelError, match="takes 1 input channels; allowed: 3"):
+        YoloModel(grey, ["socket", "plug"], input_size=320)
+
+
 def test_model_errors_at_construction(tmp_path, tiny_onnx, tiny_darknet):
     with pytest.raises(ModelError, match="does not exist"):
         YoloModel(tmp_path / "missing.onnx", ["a"])

@@ -55,7 +55,7 @@ def write_stand_in_darknet(cfg_path: str | Path, size: int, num_classes: int = 2
     return cfg_path
 
 
-def write_known_boxes_onnx(path: str | Path, size: int, predictions) -> Path:
+def write_known_boxes_onnx(path: str | Path, size: int, predictions, channels: int = 3) -> Path:
     """A (1, 3, size, size) -> (1, 4 + C, N) ONNX model (YOLOv8's layout) whose output is ``predictions``
     (N rows of cx, cy, w, h [input px] and C class scores) whatever the image; the image still flows
     through the graph (times zero), so the runtime's input handling is exercised."""
@@ -78,7 +78,7 @@ def write_known_boxes_onnx(path: str | Path, size: int, predictions) -> Path:
     graph = helper.make_graph(
         nodes,
         "known_boxes",
-        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, size, size])],
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, channels, size, size])],
         [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, rows, n])],
         inits,
     )
