@@ -1,6 +1,6 @@
 """Settings declared once: a dataclass field's default, unit, range or choices beside it (``param``), its help
-text in the docstring under it. The range checks (``check``), ``ckm config``'s commented YAML and the
-docs' tables all read them from there.
+text in the docstring under it. The range checks (``check``) and ``ckm config``'s commented YAML read them
+from there.
 
     spring_rate: float = param(2000.0, unit="N/m", range=(10.0, 1e6))
     \"\"\"Axial rate of one compression spring between two plates.\"\"\"
@@ -83,22 +83,3 @@ def docstrings(cls: type) -> dict[str, str]:
             if named and text and isinstance(b.value.value, str):
                 docs[a.target.id] = " ".join(b.value.value.split())
     return docs
-
-
-def rows(obj, prefix: str = ""):
-    """(dotted name, value, unit, allowed, help) of every leaf field of ``obj``, in declaration order."""
-    docs = docstrings(type(obj))
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if dataclasses.is_dataclass(value):
-            yield from rows(value, f"{prefix}{f.name}.")
-            continue
-        meta = f.metadata
-        declared = any(meta.get(k) is not None for k in ("range", "choices")) or meta.get("note")
-        yield (
-            f"{prefix}{f.name}",
-            value,
-            meta.get("unit", ""),
-            allowed(meta) if declared else "",
-            docs.get(f.name, ""),
-        )

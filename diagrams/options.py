@@ -37,7 +37,6 @@ def finite_number(lo: float = -math.inf, hi: float = math.inf, unit: str = "", *
     return parse
 
 
-positive = finite_number(0.0, open_lo=True)
 probability = finite_number(0.0, 1.0, "(a probability)")
 
 

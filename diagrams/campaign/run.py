@@ -6,8 +6,6 @@ import sys
 import time
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed
-
 from diagrams import outputs, runner
 from diagrams.campaign import engines, summary
 from diagrams.campaign.plan import TrialSpec
@@ -76,13 +74,13 @@ def _run(specs, out: Path, engine, jobs, address, json_path, plan, quiet):
     try:
         prepared, failed = _prepare(experiment, todo)
         for spec in todo:  # a variant whose preparation failed: each of its trials ends in that error
-            if (message := failed.get(yaml_dump_typed(spec.scenario))) is not None:
+            if (message := failed.get(id(spec.scenario))) is not None:
                 record = error_record(spec, message)
                 store.put(record)
                 records[record["key"]] = record
                 progress.add(record)
-        todo = [s for s in todo if yaml_dump_typed(s.scenario) not in failed]
-        items = [(s, str(out), prepared[yaml_dump_typed(s.scenario)]) for s in todo]
+        todo = [s for s in todo if id(s.scenario) not in failed]
+        items = [(s, str(out), prepared[id(s.scenario)]) for s in todo]
         if not todo:
             results = []  # nothing to run: no engine started
         elif engine == "ray":
@@ -111,11 +109,11 @@ def _run(specs, out: Path, engine, jobs, address, json_path, plan, quiet):
 
 
 def _prepare(experiment: str, specs) -> tuple[dict, dict]:
-    """The experiment's preparation once per scenario variant, in the driver: ({variant: prepared},
-    {variant: the error of one that failed})."""
+    """The experiment's preparation once per scenario variant (the plan's specs of a variant share its
+    scenario object), in the driver: ({id: prepared}, {id: the error of one that failed})."""
     prepared, failed = {}, {}
     for spec in specs:
-        key = yaml_dump_typed(spec.scenario)
+        key = id(spec.scenario)
         if key in prepared or key in failed:
             continue
         try:

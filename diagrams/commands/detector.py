@@ -1,7 +1,6 @@
 """``ckm dataset``, ``ckm detector eval`` and ``ckm train-detector``: the socket/plug detector's data set,
 figures and training (``diagrams/experiments/detector``)."""
 
-import json
 import sys
 from pathlib import Path
 
@@ -52,33 +51,18 @@ def dataset(args) -> None:
     emit(args, {"split": split, "out": str(out), **counts}, text)
 
 
-def model_classes(model: Path) -> tuple[list[str], int | None]:
-    """The classes and input size in the ``model.json`` beside a model (the socket/plug pair without one)."""
-    meta = model.with_suffix(".json")
-    if not meta.is_file():
-        return ["socket", "plug"], None
-    try:
-        data = json.loads(meta.read_text())
-        return list(data["classes"]), data.get("input_size")
-    except (ValueError, KeyError, TypeError) as e:
-        raise ValueError(f"--model {model}: {meta.name} holds no class list ({e})") from None
-
-
 def evaluate(args) -> None:
-    from diagrams.experiments.detector.evaluation import check_dataset, evaluate, format_figures
+    from diagrams.experiments.detector import model_meta
+    from diagrams.experiments.detector.evaluation import evaluate, format_figures
     from diagrams.runner import write_json
 
     model = existing_file("--model", args.model)
-    classes, trained_size = model_classes(model)
+    classes, trained_size = model_meta(model)
     size = args.input_size or trained_size or 320
     data = Path(args.data)
     if not (data / "images" / args.split).is_dir():
         raise ValueError(f"--data {args.data}: no images/{args.split} folder (make one with `ckm dataset`)")
     path = json_file(args)
-    check_dataset(data, args.split, classes)
-    from ckm_drake.yolo import YoloModel
-
-    YoloModel(model, classes, input_size=size)  # its input and classes, before any image is run
     figures = evaluate(
         model, data, args.split, classes=classes, input_size=size, score_threshold=args.threshold
     )

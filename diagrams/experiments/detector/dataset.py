@@ -48,8 +48,8 @@ from ckm_drake.socket_plug import (
     plug_parts,
     register_parts,
 )
+from diagrams.experiments.detector import CLASSES
 
-CLASSES = ("socket", "plug")
 SPLITS = ("train", "val", "test")
 MIN_PIXELS = 40
 """A box is written when at least this many pixels of the object are visible."""

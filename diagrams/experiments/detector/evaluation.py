@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from ckm_drake.yolo import YoloModel
+from diagrams.experiments.detector import CLASSES
 
 IOU_THRESHOLDS = np.round(np.arange(0.5, 0.96, 0.05), 2)
 
@@ -141,7 +142,7 @@ def check_dataset(data: Path, split: str, classes) -> list[Path]:
     return images
 
 
-def evaluate(model_path: Path, data: Path, split: str = "test", *, classes=("socket", "plug"), input_size=320,
+def evaluate(model_path: Path, data: Path, split: str = "test", *, classes=CLASSES, input_size=320,
              score_threshold: float = 0.25, limit: int | None = None, progress=None) -> dict:  # fmt: skip
     images = check_dataset(data, split, classes)[:limit]
     model = YoloModel(model_path, list(classes), input_size=input_size, score_threshold=0.001)

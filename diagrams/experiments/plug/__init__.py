@@ -8,8 +8,17 @@ from diagrams.experiments.base import Experiment, Trial
 TASKS = ("unplug", "plugin")
 
 _models: dict = {}
-"""The detector, loaded once per process and model (it is deterministic: a trial's result does not depend
-on which trials its process ran before)."""
+
+
+def _model(scenario):
+    """The scenario's detector, loaded once per process, model and threshold (it is deterministic: a trial's
+    result does not depend on which trials its process ran before)."""
+    from diagrams.experiments.plug.experiment import load_model
+
+    key = (str(scenario.model_path), scenario.detector_threshold)
+    if key not in _models:
+        _models[key] = load_model(scenario.model_path, scenario)
+    return _models[key]
 
 
 class Plug(Experiment):
@@ -47,10 +56,9 @@ class Plug(Experiment):
         return case["task"]
 
     def check_before_start(self, scenario) -> None:
-        from diagrams.experiments.plug.experiment import load_model
         from diagrams.experiments.plug.trial import nominal_start
 
-        load_model(scenario.model_path, scenario)  # the model against the classes it is used with
+        _model(scenario)  # the model against the classes and input it is used with
         nominal_start(scenario)  # the socket must be reachable
 
     def prepare(self, scenario, hardware=None, progress=None):
@@ -64,23 +72,20 @@ class Plug(Experiment):
 
     def run_trial(self, trial: Trial, prepared, out_dir: Path, hardware=None, progress=None) -> dict:
         from diagrams import runner
-        from diagrams.experiments.plug.experiment import load_model, log_inputs
+        from diagrams.experiments.plug.experiment import log_inputs
         from diagrams.experiments.plug.experiment import run_trial as run_plug_trial
         from diagrams.experiments.plug.report import plot_trial
         from diagrams.experiments.plug.trial import adopt_starts
 
         s = trial.scenario
         adopt_starts(prepared or {})
-        key = (str(s.model_path), s.detector_threshold)
-        if key not in _models:
-            _models[key] = load_model(s.model_path, s)
         task = trial.case["task"]
         record = trial.record and hardware is None
         result, data = run_plug_trial(
             s,
             task,
             trial.seed,
-            _models[key],
+            _model(s),
             out_dir=out_dir,
             tag=trial.tag,
             record=record,

@@ -9,7 +9,6 @@ shared actuation chain -> the station. The gripper's valve rides on the set-poin
 
 import contextlib
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from ckm_drake.resolved_rates import ResolvedRateConfig, Task
 from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, plug_parts
 from ckm_drake.yolo import YoloModel
 from diagrams import runner
+from diagrams.experiments.detector import model_meta
 from diagrams.experiments.plug.scenario import PlugScenario
 from diagrams.experiments.plug.scene import R_PH, X_PH, PlugScene
 from diagrams.experiments.plug.trial import X_TC, X_TG, Trial, draw_trial, target_offset
@@ -32,8 +32,6 @@ from systems.camera_twist_to_base import CameraTwistToBase
 from systems.plug_task_sequencer import PlugTaskSequencer
 from systems.target_tracker import TargetTracker
 from systems.yolo_detector import YoloDetector
-
-CLASSES = ["socket", "plug"]
 
 
 def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6, X_GH=None) -> np.ndarray:
@@ -312,10 +310,5 @@ def judge(task: str, state, depth: float, grasp: bool, data, columns) -> dict:
 
 def load_model(path: Path, scenario: PlugScenario) -> YoloModel:
     """The detector: an ONNX file with its ``model.json`` (classes and input size) beside it."""
-    meta_path = Path(path).with_suffix(".json")
-    meta = (
-        json.loads(meta_path.read_text()) if meta_path.is_file() else {"classes": CLASSES, "input_size": 320}
-    )
-    return YoloModel(
-        path, meta["classes"], input_size=meta["input_size"], score_threshold=scenario.detector_threshold
-    )
+    classes, input_size = model_meta(path)
+    return YoloModel(path, classes, input_size=input_size or 320, score_threshold=scenario.detector_threshold)
