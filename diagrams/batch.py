@@ -17,11 +17,19 @@ from diagrams.experiments.base import Experiment, Trial
 from diagrams.stations.session import hardware_session
 
 
-def plan(experiment: Experiment, scenario, cases: list[dict], trials: int, seed: int, record: bool):
+def plan(
+    experiment: Experiment,
+    scenario,
+    cases: list[dict],
+    trials: int,
+    seed: int,
+    record: bool,
+    log: str | None = None,
+):
     """Every trial of a batch: ``trials`` seeds (``seed``, ``seed + 1``, ...) of each case, the first of each
-    case recorded where ``record`` says."""
+    case recorded where ``record`` says, each logged where ``log`` says (the colour's format)."""
     return [
-        Trial(experiment.name, scenario, case, seed + k, experiment.tag(case, k), record and k == 0)
+        Trial(experiment.name, scenario, case, seed + k, experiment.tag(case, k), record and k == 0, log)
         for case in cases
         for k in range(trials)
     ]
@@ -52,11 +60,12 @@ def run_batch(
     record: bool = False,
     jobs: int = 2,
     quiet: bool = False,
+    log: str | None = None,
 ):
     """Runs the batch and writes its files; returns (payload, text)."""
     out = Path(out_dir)
     json_file = Path(json_path) if json_path else out / experiment.json_name
-    work = plan(experiment, scenario, cases, trials, seed, record)
+    work = plan(experiment, scenario, cases, trials, seed, record, log)
     with outputs.hold(out):
         aside = outputs.set_aside(out, [experiment.json_name, *experiment.output_globs])
         if aside is not None and not quiet:

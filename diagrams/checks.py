@@ -89,7 +89,8 @@ def check_serial_port(port: str, option: str) -> None:
 def check_camera_source(source: str, option: str) -> None:
     if not source:
         raise ValueError(
-            f"{option}: missing; allowed: a device index, a video file, a stream URL or 'realsense'"
+            f"{option}: missing; allowed: a device index, a video file, a stream URL, a flight log (.mcap) "
+            "or 'realsense'"
         )
     if source == "realsense" or "://" in source:
         return
@@ -100,9 +101,17 @@ def check_camera_source(source: str, option: str) -> None:
     path = Path(source)
     if not path.is_file():
         raise ValueError(
-            f"{option} {source}: no such file; allowed: a device index, a video file, a stream URL "
-            "or 'realsense'"
+            f"{option} {source}: no such file; allowed: a device index, a video file, a stream URL, "
+            "a flight log (.mcap) or 'realsense'"
         )
+    if path.suffix == ".mcap":
+        from ckm_drake.flight_log import COLOUR
+        from ckm_drake.flight_log.reader import FlightLog
+
+        log = FlightLog(path)  # LogError (a ValueError): one line
+        if not log.count(COLOUR):
+            raise ValueError(f"{option} {source}: a flight log without camera frames ({COLOUR})")
+        return
     import cv2
 
     capture = cv2.VideoCapture(str(path))

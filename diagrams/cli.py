@@ -13,10 +13,10 @@ import os
 import signal
 import sys
 
-from diagrams.commands import campaign, config, demo, detector, experiment, kinematics, show, teensy
+from diagrams.commands import campaign, config, demo, detector, experiment, kinematics, replay, show, teensy
 from diagrams.signals import Stopped, install_stop_handlers, stop_in
 
-COMMANDS = (kinematics, experiment, campaign, demo, config, show, teensy, detector)
+COMMANDS = (kinematics, experiment, campaign, demo, config, show, teensy, detector, replay)
 
 
 class _Parser(argparse.ArgumentParser):

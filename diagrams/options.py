@@ -129,3 +129,16 @@ def add_station(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
     )
+
+
+def add_log(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--log",
+        nargs="?",
+        const="png",
+        choices=["png", "jpeg"],
+        help="write each trial's flight log, OUT/TAG.mcap (colour png, lossless: the default, or jpeg); "
+        "on by default with --hardware",
+    )
+    group.add_argument("--no-log", dest="log", action="store_const", const="", help="no flight log")

@@ -70,6 +70,8 @@ class LogInput:
     """For an abstract input: a model value (e.g. ``RigidTransform()``)."""
     convert: Callable | None = None
     size: int | None = None
+    topic: str = ""
+    """Its topic in a flight log (default ``/task/NAME``)."""
 
 
 def pose_position(X: RigidTransform) -> list[float]:

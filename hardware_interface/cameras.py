@@ -145,6 +145,59 @@ class OpenCvCamera(_GrabberThread):
             self._capture = None
 
 
+class LogCamera(_GrabberThread):
+    """A flight log's camera (``ckm_drake/flight_log``) played as a live one: its colour and depth frames
+    at the pace they were taken, then the status 'ended'. ``K``: its calibration's intrinsic matrix."""
+
+    has_depth = False
+
+    def __init__(self, path):
+        super().__init__(f"log-{path}")
+        self.path = path
+        self._frames: list = []
+        self._next = 0
+        self.K = None
+
+    def start(self) -> "LogCamera":
+        from ckm_drake import flight_log
+        from ckm_drake.flight_log.reader import FlightLog, LogError, stamp_seconds
+
+        try:
+            log = FlightLog(self.path)
+        except LogError as e:
+            raise CameraError(str(e)) from e
+        colour = log.messages(flight_log.COLOUR)
+        if not colour:
+            raise CameraError(f"{self.path}: no camera frames ({flight_log.COLOUR}) in it")
+        depth = dict(zip(log.log_times(flight_log.DEPTH), log.messages(flight_log.DEPTH), strict=True))
+        times = log.log_times(flight_log.COLOUR)
+        self._frames = [(stamp_seconds(c), c, depth.get(t)) for t, c in zip(times, colour, strict=True)]
+        self.has_depth = bool(depth)
+        calibration = log.messages(flight_log.CALIBRATION)
+        self.K = np.array(calibration[0].K).reshape(3, 3) if calibration else None
+        self._next = 0
+        self._start_time = time.monotonic()
+        self._start_thread()
+        return self
+
+    def _read(self):
+        from ckm_drake.flight_log.reader import decode_image
+
+        if self._next >= len(self._frames):
+            self._status = "ended"
+            return None
+        stamp, colour, depth = self._frames[self._next]
+        delay = self._start_time + (stamp - self._frames[0][0]) - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        self._next += 1
+        z = decode_image(depth).astype(np.float32) * np.float32(1e-3) if depth is not None else None
+        return decode_image(colour), z
+
+    def _close(self) -> None:
+        self._frames = []
+
+
 class RealSenseCamera(_GrabberThread):
     """An Intel RealSense D435i (colour and aligned depth) through pyrealsense2 (the 'realsense' extra)."""
 

@@ -5,7 +5,7 @@ import time
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.sensors import ImageRgba8U
+from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from ckm_drake.images import rgb_to_image
 from ckm_drake.params import require_positive
@@ -23,12 +23,14 @@ class CameraSource(LeafSystem):
         - rgb_image
         - image_time
         - status
+        - depth_image (where the driver has depth)
 
     ``image_time`` [s] is the frame's grab time on the diagram's clock: the driver's monotonic stamp minus
     the monotonic time at which the diagram's clock read zero (taken at the first update, so run the
     diagram at real-time rate 1.0). ``status``: 1 while frames keep coming, 0 when none is new for
     ``max_age`` [s] (a dropped stream: the diagram keeps running and the detectors see stale images).
     ``enabled``: while connected and 0, no new frame is taken (the driver streams on; the detectors rest).
+    ``depth_image`` [m] (0: none), aligned with the colour, where the driver says ``has_depth``.
     """
 
     def __init__(self, driver, *, period: float = 1 / 30, max_age: float = 0.5):
@@ -46,6 +48,10 @@ class CameraSource(LeafSystem):
         self.DeclareStateOutputPort("rgb_image", self._image)
         self.DeclareStateOutputPort("image_time", self._stamp)
         self.DeclareStateOutputPort("status", self._status)
+        self._depth = None
+        if getattr(driver, "has_depth", False):
+            self._depth = self.DeclareAbstractState(AbstractValue.Make(ImageDepth32F()))
+            self.DeclareStateOutputPort("depth_image", self._depth)
 
     def _update(self, context, state) -> None:
         now = time.monotonic()
@@ -59,6 +65,10 @@ class CameraSource(LeafSystem):
         take = not self._enabled.HasValue(context) or self._enabled.Eval(context)[0]
         if take and frame is not None and frame.sequence != last_seq:
             state.get_mutable_abstract_state(self._image).set_value(rgb_to_image(frame.rgb))
+            if self._depth is not None and frame.depth is not None:
+                depth = ImageDepth32F(frame.depth.shape[1], frame.depth.shape[0])
+                depth.mutable_data[:, :, 0] = frame.depth
+                state.get_mutable_abstract_state(self._depth).set_value(depth)
             state.get_mutable_discrete_state(self._stamp).SetFromVector([frame.stamp - zero])
             state.get_mutable_discrete_state(self._sequence).SetFromVector([frame.sequence])
         state.get_mutable_discrete_state(self._status).SetFromVector([1.0 if fresh else 0.0])

@@ -5,7 +5,17 @@ from diagrams.checks import existing_file, writable_dir
 from diagrams.commands.common import emit, json_file, robot_params
 from diagrams.experiments import registry
 from diagrams.experiments.base import Experiment
-from diagrams.options import SEED, add_jobs, add_json, add_out, add_robot, add_scenario, add_station, integer
+from diagrams.options import (
+    SEED,
+    add_jobs,
+    add_json,
+    add_log,
+    add_out,
+    add_robot,
+    add_scenario,
+    add_station,
+    integer,
+)
 from diagrams.scenario_yaml import load_typed
 
 
@@ -30,6 +40,8 @@ def add_experiment_options(p, exp: Experiment, campaign: bool) -> None:
             "--meshcat", action="store_true", help=f"record the first {exp.unit} of each case (OUT/*.html)"
         )
         add_station(p)
+        if exp.logs:
+            add_log(p)
     add_out(p, "out/campaign" if campaign else "out")
     add_jobs(p, exp.unit)
     add_scenario(p, exp.defaults_text)
@@ -63,6 +75,14 @@ def station_shorthands(args, scenario) -> None:
         raise ValueError("--port and --camera go with --hardware")
 
 
+def log_format(args, scenario) -> str | None:
+    """``--log [FORMAT]`` / ``--no-log``: on by default on the robot (and its emulator), off in simulation."""
+    if getattr(args, "log", None) is None:
+        station = getattr(scenario, "station", None)
+        return "png" if station is not None and station.on_hardware and hasattr(args, "log") else None
+    return args.log or None
+
+
 def run(args) -> None:
     from diagrams.batch import run_batch
 
@@ -82,6 +102,7 @@ def run(args) -> None:
         json_path,
         record=getattr(args, "meshcat", False),
         jobs=args.jobs,
+        log=log_format(args, scenario),
     )
     emit(args, payload, text)
 

@@ -32,6 +32,8 @@ class Trial:
     """The trial's file stem under the output folder."""
     record: bool = False
     """Write a Meshcat recording and a plot (the first trial of each case, on request)."""
+    log: str | None = None
+    """Write the trial's flight log, ``{tag}.mcap``, its colour in this format ('png' or 'jpeg')."""
 
 
 class Experiment:
@@ -60,6 +62,8 @@ class Experiment:
     """Trials differ by their seed (``--seed``, ``--trials``); False: one deterministic trial per case."""
     station: bool = True
     """Runs a station: takes ``--hardware``, ``--port``, ``--camera`` and ``--meshcat``."""
+    logs: bool = False
+    """Writes flight logs (``--log``; ``Trial.log``) and replays them (``replay``)."""
     defaults_text: str = ""
     """Where the scenario's defaults come from, for ``--scenario``'s help."""
 
@@ -101,6 +105,11 @@ class Experiment:
     def run_trial(self, trial: Trial, prepared, out_dir: Path, hardware=None, progress=None) -> dict:
         """Runs one trial, writing its files under ``out_dir``; returns its metrics."""
         raise NotImplementedError
+
+    def replay(self, log, scenario, out: Path) -> Path:
+        """``ckm replay``: the trial of flight log ``log`` (a ``FlightLog``) run again on its frames and
+        statuses with ``scenario``; writes its own log under ``out`` and returns its path."""
+        raise ValueError(f"experiment {self.name!r} has no replay")
 
     def judge(self, case: dict, metrics: dict) -> tuple[bool, str]:
         """(success, the failure's reason) of a trial's metrics."""

@@ -69,9 +69,15 @@ def make_station(
     scene=None,
     meshcat: Meshcat | None = None,
     meshcat_publish_period: float | None = None,
+    replay=None,
 ):
     """The station Diagram (named "station") for ``config``'s backend. The hardware backends need the
-    opened ``hardware``; the simulated one adds ``scene`` (the experiment's objects) and ``camera``."""
+    opened ``hardware``; the simulated one adds ``scene`` (the experiment's objects) and ``camera``. With
+    ``replay`` (a ``diagrams.stations.replay.Replay``), whatever the backend, a flight log's replay."""
+    if replay is not None:
+        from diagrams.stations.replay import make_replay_station
+
+        return make_replay_station(robot, replay)
     if config.on_hardware:
         from diagrams.stations.hardware import make_hardware_station
 

@@ -4,7 +4,8 @@ Ports (the same as ``diagrams/stations/sim.py``'s; a test compares them): input 
 (9 set-points [m]) and ``gripper.valve`` (1: the air valve on, the jaws close; on the set-point frame);
 outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
 (6 [1/m], from the sliders by the inverse cable map), ``robot.X_WT`` (its tip pose), and
-``camera0.rgb_image`` / ``camera0.image_time``, and the optional input ``camera0.enabled`` (0: no new frame
+``camera0.rgb_image`` / ``camera0.image_time`` (and ``camera0.depth_image`` where the camera has depth),
+and the optional input ``camera0.enabled`` (0: no new frame
 is taken). Hardware-only health signals are exported under
 ``hardware.*`` (``hardware.link_ok``, ``hardware.faults``), as the simulation's ground truth is under
 ``truth.*``.
@@ -44,6 +45,8 @@ def make_hardware_station(
     builder.ExportInput(cam.GetInputPort("enabled"), "camera0.enabled")
     builder.ExportOutput(cam.GetOutputPort("rgb_image"), "camera0.rgb_image")
     builder.ExportOutput(cam.GetOutputPort("image_time"), "camera0.image_time")
+    if cam.HasOutputPort("depth_image"):
+        builder.ExportOutput(cam.GetOutputPort("depth_image"), "camera0.depth_image")
     builder.ExportOutput(source.GetOutputPort("link_ok"), "hardware.link_ok")
     builder.ExportOutput(source.GetOutputPort("faults"), "hardware.faults")
     diagram = builder.Build()

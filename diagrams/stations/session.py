@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from diagrams.signals import stop_signals_deferred
-from hardware_interface.cameras import OpenCvCamera, RealSenseCamera
+from hardware_interface.cameras import LogCamera, OpenCvCamera, RealSenseCamera
 from hardware_interface.protocol import Command
 from hardware_interface.teensy_link import TeensyLink
 
@@ -76,11 +76,12 @@ def hardware_session(port: str, camera: str, out_dir: str | Path, device: str = 
             if not port:
                 raise RuntimeError("the Teensy emulator did not start")
         link = TeensyLink(port, log_path=out / "teensy.log")
-        cam = (
-            RealSenseCamera()
-            if camera == "realsense"
-            else OpenCvCamera(int(camera) if camera.isdigit() else camera)
-        )
+        if camera == "realsense":
+            cam = RealSenseCamera()
+        elif camera.endswith(".mcap"):
+            cam = LogCamera(camera)
+        else:
+            cam = OpenCvCamera(int(camera) if camera.isdigit() else camera)
         cam.start()
         for command in (Command.CLEAR_FAULT, Command.HOME):
             link.command(command)  # each run enables the robot for itself (Hardware.armed)

@@ -27,11 +27,12 @@ class Plug(Experiment):
     scenario = "diagrams.experiments.plug.scenario:PlugScenario"
     json_name = "plug.json"
     payload_name = "eye_in_hand_plug"
-    files = "*_trial*.csv/.png/.html"
+    files = "*_trial*.csv/.png/.html/.mcap"
     output_globs = ("unplug_trial*", "plugin_trial*", "teensy.log")
     success_means = "the task done, judged from the plant's end state"
     campaign_metrics = ("time_s", "max_insertion_mm", "estimate_error.tip_rms_mm", "real_time_factor")
     defaults_text = "the PlugScenario's values"
+    logs = True
 
     def add_options(self, parser, campaign: bool) -> None:
         parser.add_argument(
@@ -90,6 +91,7 @@ class Plug(Experiment):
             tag=trial.tag,
             record=record,
             hardware=hardware,
+            log=trial.log,
         )
         if record:
             plot_trial(
@@ -99,6 +101,14 @@ class Plug(Experiment):
                 f"{task}, seed {trial.seed}",
             )
         return result
+
+    def replay(self, log, scenario, out: Path) -> Path:
+        from diagrams.experiments.plug.experiment import replay_trial
+        from diagrams.experiments.plug.trial import adopt_starts
+        from diagrams.flight.replay import end_time, replay_inputs
+
+        adopt_starts(self.prepare(scenario) or {})
+        return replay_trial(scenario, log.run, replay_inputs(log), _model(scenario), out, end_time(log))
 
     def judge(self, case: dict, metrics: dict) -> tuple[bool, str]:
         return bool(metrics["success"]), metrics["reason"]

@@ -20,18 +20,20 @@ from pydrake.systems.framework import DiagramBuilder
 from ckm_drake.plug_task import Phase, PlugTaskConfig
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task
 from ckm_drake.socket_plug import BLADE_LENGTH, SocketLook, plug_parts
+from ckm_drake.target_measurement import TargetMeasurement
 from ckm_drake.yolo import YoloModel
 from diagrams import runner
 from diagrams.experiments.detector import model_meta
 from diagrams.experiments.plug.scenario import PlugScenario
 from diagrams.experiments.plug.scene import R_PH, X_PH, PlugScene
 from diagrams.experiments.plug.trial import X_TC, X_TG, Trial, draw_trial, target_offset
+from diagrams.flight import recording
 from diagrams.stations import make_station
 from diagrams.stations.session import Hardware
 from systems.camera_twist_to_base import CameraTwistToBase
 from systems.plug_task_sequencer import PlugTaskSequencer
 from systems.target_tracker import TargetTracker
-from systems.yolo_detector import YoloDetector
+from systems.yolo_detector import DetectionResult, YoloDetector
 
 
 def held_plug_mask(scenario: PlugScenario, cam, margin_px: int = 6, X_GH=None) -> np.ndarray:
@@ -88,20 +90,68 @@ def task_config(scenario: PlugScenario, task: str) -> PlugTaskConfig:
 
 
 def log_inputs() -> list[runner.LogInput]:
+    """The CSV's columns, and (but the estimate, which every log has) the flight log's task streams."""
     return [
         runner.LogInput("phase", ["phase"]),
         runner.LogInput("feature_error", ["du_px", "dv_px", "dz_m", "axis_rad", "roll_rad"]),
         runner.LogInput("saturated", ["saturated"]),
         runner.LogInput("V_C", ["vx", "vy", "vz", "wx", "wy", "wz"]),
-        runner.LogInput("valve", ["valve"]),
-        runner.LogInput("grasp", ["grasp"]),
-        runner.LogInput("insertion_depth", ["insertion_m"]),
+        runner.LogInput("valve", ["valve"], topic="/robot/valve"),
+        runner.LogInput("grasp", ["grasp"], topic="/truth/grasp"),
+        runner.LogInput("insertion_depth", ["insertion_m"], topic="/truth/insertion_depth"),
         *runner.ESTIMATE_INPUTS,
     ]
 
 
-def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, meshcat=None, hardware=None):
-    """Station + detector + tracker + sequencer + actuation as a Diagram; returns (diagram, scene)."""
+_CLASS_COLOURS = {"socket": (0.2, 0.6, 1.0, 1.0), "plug": (1.0, 0.5, 0.1, 1.0)}
+
+
+def annotate(values: dict):
+    """The flight log's drawing of what the perception found in a frame: YOLO's boxes (when they are of the
+    tracked frame), the tracked box in yellow and the tracking point; None before the first frame."""
+    target, found = values["annotation_target"], values["annotation_detections"]
+    if not np.isfinite(target.time):
+        return None
+    boxes, circles, texts = [], [], []
+    if found.image_time == target.time:
+        for d in found.detections:
+            boxes.append((*map(float, d.box), _CLASS_COLOURS.get(d.class_name, (1, 1, 1, 1))))
+            texts.append((float(d.box[0]), float(d.box[1]) - 4, f"{d.class_name} {d.score:.2f}"))
+    if np.all(np.isfinite(target.box)):
+        boxes.append((*map(float, target.box), (1.0, 1.0, 0.0, 1.0)))
+    if target.valid:
+        circles.append((*map(float, target.pixel), 10.0, (0.0, 1.0, 0.0, 1.0)))
+        texts.append(
+            (
+                float(target.pixel[0]) + 8,
+                float(target.pixel[1]),
+                f"Z {target.depth * 1000:.0f} mm ({target.depth_source})",
+            )
+        )
+    return target.time, boxes, circles, texts
+
+
+def status_period(scenario: PlugScenario, replay=None) -> float:
+    """How often the station's slider status changes: the plant's step, the hardware's control period or
+    the replayed log's."""
+    if replay is not None:
+        return replay.status_period
+    return 1.0 / scenario.control_rate if scenario.station.on_hardware else scenario.plant.time_step
+
+
+def build(
+    scenario: PlugScenario,
+    trial: Trial,
+    model: YoloModel,
+    *,
+    sink=None,
+    meshcat=None,
+    hardware=None,
+    writer=None,
+    replay=None,
+):
+    """Station + detector + tracker + sequencer + actuation as a Diagram; returns (diagram, scene). With
+    ``writer`` (a ``FlightLogWriter``) the run is logged; with ``replay`` the station is a log's."""
     s = scenario
     builder = DiagramBuilder()
     cam = dataclasses.replace(s.camera, seed=trial.seed)
@@ -117,12 +167,13 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
         "station",
         make_station(
             s.station, s.robot, s.plant, cam, control_period=1.0 / s.control_rate, hardware=hardware,
-            scene=scene, meshcat=meshcat, meshcat_publish_period=s.meshcat_publish_period,
+            scene=scene, meshcat=meshcat, meshcat_publish_period=s.meshcat_publish_period, replay=replay,
         ),
     )  # fmt: skip
     frame = 1.0 / cam.fps
     target = "plug" if trial.task == "unplug" else "socket"
-    mode = "thread" if s.station.on_hardware else "sync"  # on the wall clock a slow frame must not stall it
+    # on the wall clock a slow frame must not stall it; a replay runs on simulated time
+    mode = "thread" if s.station.on_hardware and replay is None else "sync"
     detector = builder.AddNamedSystem(
         "camera0.yolo", YoloDetector(model, target, period=frame * s.detect_every, offset=1e-4, mode=mode)
     )
@@ -167,19 +218,36 @@ def build(scenario: PlugScenario, trial: Trial, model: YoloModel, *, sink=None, 
     for port in ("truth.grasp", "truth.insertion_depth", "truth.grasp_error", "truth.body_poses"):
         if station.HasOutputPort(port):
             builder.ExportOutput(station.GetOutputPort(port), port)
+    sources = {name: sequencer.GetOutputPort(name) for name in ("phase", "feature_error", "V_C", "valve")}
+    sources["saturated"] = saturated
+    for name in ("grasp", "insertion_depth"):
+        sources[name] = (
+            station.GetOutputPort(f"truth.{name}")
+            if station.HasOutputPort(f"truth.{name}")
+            else runner.nan_source(builder, f"log.no_{name}", 1)
+        )
     if sink is not None:
         logger = builder.AddNamedSystem("log.frames", runner.FrameLogger(log_inputs(), frame, 4e-4, sink))
-        for port in ("phase", "feature_error", "V_C", "valve"):
-            builder.Connect(sequencer.GetOutputPort(port), logger.GetInputPort(port))
-        builder.Connect(saturated, logger.GetInputPort("saturated"))
-        for name in ("grasp", "insertion_depth"):
-            source = (
-                station.GetOutputPort(f"truth.{name}")
-                if station.HasOutputPort(f"truth.{name}")
-                else runner.nan_source(builder, f"log.no_{name}", 1)
-            )
-            builder.Connect(source, logger.GetInputPort(name))
+        for name, port in sources.items():
+            builder.Connect(port, logger.GetInputPort(name))
         runner.connect_estimate_logging(builder, station, logger)
+    if writer is not None:
+        task = [item for item in log_inputs() if item.name in sources]
+        annotations = recording.AnnotationStream(
+            {"annotation_target": TargetMeasurement(), "annotation_detections": DetectionResult()}, annotate,
+            frame, 4e-4,
+        )  # fmt: skip
+        recording.add_recorder(
+            builder, station, writer,
+            command=builder.GetSubsystemByName("control.cable_mapper").GetOutputPort("slider_setpoints"),
+            control_period=1.0 / s.control_rate, status_period=status_period(s, replay), sample_period=frame,
+            camera=cam if replay is None else None,
+            streams=recording.task_streams(task, sources, frame, 4e-4),
+            annotations=[(annotations, {
+                "annotation_target": tracker.GetOutputPort("target"),
+                "annotation_detections": detector.GetOutputPort("detections"),
+            })],
+        )  # fmt: skip
     if station.HasOutputPort("hardware.link_ok"):
         builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
     return builder.Build(), scene
@@ -204,17 +272,24 @@ def _initial_plug_pose(diagram, context, scene: PlugScene, trial: Trial) -> None
 
 def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *, out_dir: Path, tag: str,
               record: bool = False, progress=None, hardware: Hardware | None = None,
-              max_time: float | None = None, probe=None):  # fmt: skip
+              max_time: float | None = None, probe=None, log: str | None = None):  # fmt: skip
     """One trial; writes ``{tag}.csv`` as it goes; returns (its result, its rows). On the robot
     (``hardware``) the robot is enabled for the trial only, and nothing measures the outcome: the result
     says so. ``max_time`` [s] cuts the trial short (a benchmark's first seconds; judged where it stops).
     ``probe(diagram, context, scene)``, if given, is called every control period (``scripts/probe_plug.py``
-    logs the truth with it)."""
+    logs the truth with it). ``log`` ('png' or 'jpeg', the colour's format) writes ``{tag}.mcap``, the
+    flight log, also when the trial fails."""
     trial = draw_trial(scenario, task, seed)
     columns = runner.log_columns(log_inputs())
     meshcat = runner.new_meshcat(record, frame=([-0.1, -0.2, 0.0], [0.5, 0.2, 0.7]))
-    with runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows):
-        diagram, scene = build(scenario, trial, model, sink=sink, meshcat=meshcat, hardware=hardware)
+    log_path = out_dir / f"{tag}.mcap"
+    with (
+        runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows),
+        open_trial_log(log_path, scenario, task, seed, tag, log) as writer,
+    ):
+        diagram, scene = build(
+            scenario, trial, model, sink=sink, meshcat=meshcat, hardware=hardware, writer=writer
+        )
         simulator = runner.make_simulator(diagram, scenario.station.on_hardware)
         context = simulator.get_mutable_context()
         simulated = hardware is None
@@ -277,9 +352,44 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
             },
             "estimate_error": runner.estimate_error(data, columns),
             "csv": str(out_dir / f"{tag}.csv"),
+            "log": str(log_path) if log else None,
         }
     )  # fmt: skip
     return result, data
+
+
+@contextlib.contextmanager
+def open_trial_log(
+    path: Path, scenario: PlugScenario, task: str, seed: int, tag: str, colour_format, replay=None
+):
+    """The trial's flight log (None without ``colour_format``), closed however the trial ends."""
+    if not colour_format:
+        yield None
+        return
+    run = {
+        "case": {"task": task}, "seed": seed, "tag": tag, "control_period": 1.0 / scenario.control_rate,
+        "status_period": status_period(scenario, replay), "camera_period": 1.0 / scenario.camera.fps,
+    }  # fmt: skip
+    writer = recording.open_log(path, "plug", scenario, run, colour_format=colour_format)
+    try:
+        yield writer
+    finally:
+        writer.close()
+
+
+def replay_trial(
+    scenario: PlugScenario, run: dict, replay, model: YoloModel, out_dir: Path, end: float
+) -> Path:
+    """The logged trial's perception and controller against the log (``replay``, a replay station's
+    input), open loop, to ``end`` [s]; its own log is ``out_dir/replay.mcap`` (returned)."""
+    task, seed = run["case"]["task"], int(run["seed"])
+    trial = draw_trial(scenario, task, seed)
+    path = out_dir / "replay.mcap"
+    with open_trial_log(path, scenario, task, seed, "replay", "png", replay) as writer:
+        diagram, _ = build(scenario, trial, model, writer=writer, replay=replay)
+        simulator = runner.make_simulator(diagram, on_hardware=False)
+        runner.advance(simulator, diagram, end)
+    return path
 
 
 def _scaled(value, scale: float) -> float | None:
