@@ -147,7 +147,9 @@ class OpenCvCamera(_GrabberThread):
 
 class LogCamera(_GrabberThread):
     """A flight log's camera (``ckm_drake/flight_log``) played as a live one: its colour and depth frames
-    at the pace they were taken, then the status 'ended'. ``K``: its calibration's intrinsic matrix."""
+    at the times they were taken, then the status 'ended'. The log's clock starts with the first
+    ``latest()`` (the hardware diagram's first camera update, at its time 0), so that a frame taken at
+    t = 3.0 s of the logged run arrives 3.0 s into this one. ``K``: its calibration's intrinsic matrix."""
 
     has_depth = False
 
@@ -156,6 +158,8 @@ class LogCamera(_GrabberThread):
         self.path = path
         self._frames: list = []
         self._next = 0
+        self._started = threading.Event()
+        self._start_time = 0.0
         self.K = None
 
     def start(self) -> "LogCamera":
@@ -176,9 +180,15 @@ class LogCamera(_GrabberThread):
         calibration = log.messages(flight_log.CALIBRATION)
         self.K = np.array(calibration[0].K).reshape(3, 3) if calibration else None
         self._next = 0
-        self._start_time = time.monotonic()
+        self._started = threading.Event()
         self._start_thread()
         return self
+
+    def latest(self) -> Frame | None:
+        if not self._started.is_set():
+            self._start_time = time.monotonic()
+            self._started.set()
+        return super().latest()
 
     def _read(self):
         from ckm_drake.flight_log.reader import decode_image
@@ -186,8 +196,11 @@ class LogCamera(_GrabberThread):
         if self._next >= len(self._frames):
             self._status = "ended"
             return None
+        while not self._started.wait(0.05):
+            if self._stop.is_set():
+                return None
         stamp, colour, depth = self._frames[self._next]
-        delay = self._start_time + (stamp - self._frames[0][0]) - time.monotonic()
+        delay = self._start_time + stamp - time.monotonic()
         if delay > 0:
             time.sleep(delay)
         self._next += 1

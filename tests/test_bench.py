@@ -17,6 +17,7 @@ SMALLEST = {
     "campaign.py": ["--trials", "1", "--jobs", "1", "--engines", "local", "--scenario-text", HEART_SHORT],
     "control.py": [],
     "firmware_size.py": [],
+    "flight_log.py": ["--duration", "2.5"],
     "heart.py": ["--duration", "0.2"],
     "kinematics.py": [],
     "perception.py": [],
