@@ -18,7 +18,7 @@ from pydrake.math import RigidTransform
 
 from ckm_drake import flight_log
 from ckm_drake.flight_log.writer import FlightLogWriter
-from systems.flight_recorder import AnnotationStream, CameraStream, FlightRecorder, Stream  # noqa: F401
+from systems.flight_recorder import CameraStream, FlightRecorder, Stream
 
 ROOT = Path(__file__).resolve().parents[2]
 

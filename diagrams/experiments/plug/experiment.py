@@ -31,6 +31,7 @@ from diagrams.flight import recording
 from diagrams.stations import make_station
 from diagrams.stations.session import Hardware
 from systems.camera_twist_to_base import CameraTwistToBase
+from systems.flight_recorder import AnnotationStream
 from systems.plug_task_sequencer import PlugTaskSequencer
 from systems.target_tracker import TargetTracker
 from systems.yolo_detector import DetectionResult, YoloDetector
@@ -233,7 +234,7 @@ def build(
         runner.connect_estimate_logging(builder, station, logger)
     if writer is not None:
         task = [item for item in log_inputs() if item.name in sources]
-        annotations = recording.AnnotationStream(
+        annotations = AnnotationStream(
             {"annotation_target": TargetMeasurement(), "annotation_detections": DetectionResult()}, annotate,
             frame, 4e-4,
         )  # fmt: skip
