@@ -23,6 +23,19 @@ from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 COLOUR_FORMATS = ("png", "jpeg")
+# zlib's Huffman coding only (its match search costs most and finds little in a noisy image) after the
+# "sub" filter: half the time of libpng's adaptive filters, and 4 % larger
+PNG_COLOUR = [
+    cv2.IMWRITE_PNG_COMPRESSION, 1,
+    cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY,
+    cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
+]  # fmt: skip
+# depth is smooth with runs of equal values
+PNG_DEPTH = [
+    cv2.IMWRITE_PNG_COMPRESSION, 1,
+    cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
+    cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
+]  # fmt: skip
 
 
 def nanoseconds(t: float) -> int:
@@ -34,9 +47,19 @@ def _stamp(t: float) -> fm.Timestamp:
     return fm.Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
 
 
+def millimetres(depth_m: np.ndarray) -> np.ndarray:
+    """A depth image [m] as 16-bit millimetres, rounded; 0 where there is none (NaN, inf, past 65.535 m)."""
+    mm = np.asarray(depth_m, np.float32) * np.float32(1000.0)
+    mm[~(mm < 65535.5)] = 0.0
+    np.maximum(mm, 0.0, out=mm)
+    return (mm + np.float32(0.5)).astype(np.uint16)
+
+
 def plain(value):
     """``value`` as JSON data: arrays as lists; NaN as null and infinities as the strings 'inf' and '-inf'
     (JSON has neither; ``reader.restore`` turns them back)."""
+    if type(value) is float and math.isfinite(value):  # the common case first
+        return value
     if isinstance(value, dict):
         return {k: plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple | np.ndarray):
@@ -102,8 +125,10 @@ class FlightLogWriter:
         self._put(("metadata", name, text))
 
     def json(self, topic: str, t: float, payload: dict) -> None:
-        """A JSON message at ``t`` [s]; the payload gets ``t`` itself, exactly."""
-        self._put(("json", topic, t, plain({"t": t, **payload})))
+        """A JSON message at ``t`` [s]; the payload gets ``t`` itself, exactly. The payload is read on the
+        worker: it must not change after the call (arrays are copied now)."""
+        payload = {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in payload.items()}
+        self._put(("json", topic, t, payload))
 
     def colour(self, topic: str, t: float, stamp: float, rgb: np.ndarray, frame_id: str) -> None:
         """An (H, W, 3) uint8 RGB image taken at ``stamp`` [s], logged at ``t``; copied now."""
@@ -204,26 +229,17 @@ class FlightLogWriter:
         self._writer.write_metadata(name, values)
 
     def _write_json(self, topic, t, payload) -> None:
-        data = json.dumps(payload, allow_nan=False).encode()
+        data = json.dumps(plain({"t": t, **payload}), allow_nan=False).encode()
         self._channel(topic, "json").log(data, log_time=nanoseconds(t))
 
     def _write_image(self, topic, t, stamp, pixels, frame_id, fmt) -> None:
         if fmt == "jpeg":
             bgr = cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
             ok, data = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, self._jpeg_quality])
-        else:  # Huffman coding only: as fast as level 1 and a sixth smaller on a noisy camera's images
-            if pixels.ndim == 3:
-                pixels = cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
-            else:  # depth [m] to millimetres (0: none)
-                pixels = np.rint(np.nan_to_num(pixels, nan=0.0, posinf=0.0) * np.float64(1000.0))
-                pixels = pixels.clip(0, 65535).astype(np.uint16)
-            params = [
-                cv2.IMWRITE_PNG_COMPRESSION,
-                1,
-                cv2.IMWRITE_PNG_STRATEGY,
-                cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY,
-            ]
-            ok, data = cv2.imencode(".png", pixels, params)
+        elif pixels.ndim == 3:
+            ok, data = cv2.imencode(".png", cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR), PNG_COLOUR)
+        else:
+            ok, data = cv2.imencode(".png", millimetres(pixels), PNG_DEPTH)
         if not ok:
             raise RuntimeError(f"{topic}: the image at t = {t} s did not encode")
         message = fm.CompressedImage(
