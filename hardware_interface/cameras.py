@@ -1,10 +1,12 @@
 """Camera drivers that grab on their own thread and hand out the latest frame with its timestamp.
 
 No pydrake here: the Drake side (``systems/camera_source.py``) polls ``latest()``. Timestamps are
-``time.monotonic()`` seconds at the moment a frame was read.
+``time.monotonic()`` seconds at the moment a frame was read; a recording (``LogCamera``) is played on the
+diagram's clock instead (``frame_at(t)``).
 """
 
 import atexit
+import bisect
 import dataclasses
 import threading
 import time
@@ -20,7 +22,7 @@ class CameraError(RuntimeError):
 @dataclasses.dataclass(frozen=True)
 class Frame:
     rgb: np.ndarray  # (H, W, 3) uint8
-    stamp: float  # time.monotonic() when read [s]
+    stamp: float  # time.monotonic() when read [s]; a clocked driver's: the diagram's time it was taken
     sequence: int
     depth: np.ndarray | None = None  # (H, W) float32 [m], where the camera has one
 
@@ -145,22 +147,30 @@ class OpenCvCamera(_GrabberThread):
             self._capture = None
 
 
-class LogCamera(_GrabberThread):
-    """A flight log's camera (``ckm_drake/flight_log``) played as a live one: its colour and depth frames
-    at the times they were taken, then the status 'ended'. The log's clock starts with the first
-    ``latest()`` (the hardware diagram's first camera update, at its time 0), so that a frame taken at
-    t = 3.0 s of the logged run arrives 3.0 s into this one. ``K``: its calibration's intrinsic matrix."""
+class LogCamera:
+    """A flight log's camera (``ckm_drake/flight_log``) played on the diagram's clock: ``frame_at(t)`` is
+    the newest colour frame (with its depth) that the logged run took at or before its time t, stamped with
+    the time it was taken, so that a frame taken 3.0 s into the logged run arrives 3.0 s into this one
+    however fast this machine runs the diagram (on the wall clock a slower diagram would see the logged
+    robot run ahead of its own). Frames are decoded when first asked for. ``K``: its calibration's intrinsic
+    matrix. ``status``: 'ok', then 'ended' once its last frame is older than a frame period."""
 
-    has_depth = False
+    clocked = True
+    dropped_frames = 0
 
     def __init__(self, path):
-        super().__init__(f"log-{path}")
         self.path = path
-        self._frames: list = []
-        self._next = 0
-        self._started = threading.Event()
-        self._start_time = 0.0
+        self.has_depth = False
         self.K = None
+        self._frames: list = []
+        self._stamps: list[float] = []
+        self._decoded: Frame | None = None
+        self._status = "stopped"
+        self._period = 0.0
+
+    @property
+    def status(self) -> str:
+        return self._status
 
     def start(self) -> "LogCamera":
         from ckm_drake import flight_log
@@ -175,40 +185,39 @@ class LogCamera(_GrabberThread):
             raise CameraError(f"{self.path}: no camera frames ({flight_log.COLOUR}) in it")
         depth = dict(zip(log.log_times(flight_log.DEPTH), log.messages(flight_log.DEPTH), strict=True))
         times = log.log_times(flight_log.COLOUR)
-        self._frames = [(stamp_seconds(c), c, depth.get(t)) for t, c in zip(times, colour, strict=True)]
+        self._frames = [(c, depth.get(t)) for t, c in zip(times, colour, strict=True)]
+        self._stamps = [stamp_seconds(c) for c in colour]
+        self._period = float(np.median(np.diff(self._stamps))) if len(colour) > 1 else 0.0
         self.has_depth = bool(depth)
         calibration = log.messages(flight_log.CALIBRATION)
         self.K = np.array(calibration[0].K).reshape(3, 3) if calibration else None
-        self._next = 0
-        self._started = threading.Event()
-        self._start_thread()
+        self._decoded = None
+        self._status = "ok"
         return self
 
-    def latest(self) -> Frame | None:
-        if not self._started.is_set():
-            self._start_time = time.monotonic()
-            self._started.set()
-        return super().latest()
-
-    def _read(self):
+    def frame_at(self, t: float) -> Frame | None:
         from ckm_drake.flight_log.reader import decode_image
 
-        if self._next >= len(self._frames):
+        k = bisect.bisect_right(self._stamps, t + 1e-9) - 1
+        if self._stamps and t > self._stamps[-1] + self._period:
             self._status = "ended"
+        if k < 0:
             return None
-        while not self._started.wait(0.05):
-            if self._stop.is_set():
-                return None
-        stamp, colour, depth = self._frames[self._next]
-        delay = self._start_time + stamp - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        self._next += 1
-        z = decode_image(depth).astype(np.float32) * np.float32(1e-3) if depth is not None else None
-        return decode_image(colour), z
+        if self._decoded is None or self._decoded.sequence != k + 1:
+            colour, depth = self._frames[k]
+            z = decode_image(depth).astype(np.float32) * np.float32(1e-3) if depth is not None else None
+            self._decoded = Frame(decode_image(colour), self._stamps[k], k + 1, z)
+        return self._decoded
 
-    def _close(self) -> None:
-        self._frames = []
+    def stop(self) -> None:
+        self._frames, self._decoded = [], None
+        self._status = "stopped"
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
 
 class RealSenseCamera(_GrabberThread):

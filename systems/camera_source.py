@@ -31,6 +31,8 @@ class CameraSource(LeafSystem):
     ``max_age`` [s] (a dropped stream: the diagram keeps running and the detectors see stale images).
     ``enabled``: while connected and 0, no new frame is taken (the driver streams on; the detectors rest).
     ``depth_image`` [m] (0: none), aligned with the colour, where the driver says ``has_depth``.
+    A driver that says ``clocked`` (a recording, ``LogCamera``) is asked for ``frame_at(t)`` with the
+    diagram's time instead, and its stamps are on the diagram's clock already.
     """
 
     def __init__(self, driver, *, period: float = 1 / 30, max_age: float = 0.5):
@@ -59,7 +61,11 @@ class CameraSource(LeafSystem):
         if np.isnan(zero):
             zero = now - context.get_time()
             state.get_mutable_discrete_state(self._clock_zero).SetFromVector([zero])
-        frame = self._driver.latest()
+        if getattr(self._driver, "clocked", False):  # a recording that plays on the diagram's clock
+            now, zero = context.get_time(), 0.0
+            frame = self._driver.frame_at(now)
+        else:
+            frame = self._driver.latest()
         last_seq = context.get_discrete_state(self._sequence).get_value()[0]
         fresh = frame is not None and now - frame.stamp <= self._max_age
         take = not self._enabled.HasValue(context) or self._enabled.Eval(context)[0]

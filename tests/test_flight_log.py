@@ -19,6 +19,7 @@ from mcap.reader import make_reader
 from ckm_drake import flight_log
 from ckm_drake.flight_log.reader import FlightLog, LogError, decode_image
 from ckm_drake.flight_log.writer import FlightLogWriter
+from diagrams.experiments.plug.scenario import load_scenario
 
 
 def ckm(*args, timeout=600):
@@ -77,6 +78,50 @@ def test_round_trip_is_exact_and_uses_foxglove_schemas(tmp_path):
     assert schemas[flight_log.ANNOTATIONS].name == "foxglove.ImageAnnotations"
     assert schemas["/robot/X_WT"].name == "foxglove.FrameTransform"
     assert schemas["/x"].encoding == "jsonschema"
+
+
+def test_a_log_camera_plays_on_the_diagram_clock(tmp_path):
+    """``LogCamera.frame_at(t)``: the newest frame taken at or before t, with its depth in metres, whatever
+    the wall clock; a ``CameraSource`` on it stamps the frames with the times they were taken (to the
+    nanosecond, a log's resolution)."""
+    from pydrake.systems.analysis import Simulator
+
+    from hardware_interface.cameras import LogCamera
+    from systems.camera_source import CameraSource
+
+    rng = np.random.default_rng(5)
+    frames = [rng.integers(0, 256, (24, 32, 3), dtype=np.uint8) for _ in range(4)]
+    stamps = [3.0 + k / 30 for k in range(4)]
+    path = tmp_path / "cam.mcap"
+    with FlightLogWriter(path) as w:
+        w.metadata(flight_log.RUN, {"experiment": "plug"})
+        for k, (rgb, stamp) in enumerate(zip(frames, stamps, strict=True)):
+            w.colour(flight_log.COLOUR, stamp + 1 / 30, stamp, rgb, "C")
+            w.depth(flight_log.DEPTH, stamp + 1 / 30, stamp, np.full((24, 32), 0.25 + 0.001 * k), "C")
+    cam = LogCamera(path).start()
+    assert cam.clocked and cam.has_depth and cam.frame_at(2.99) is None and cam.status == "ok"
+    frame = cam.frame_at(stamps[2] + 0.01)
+    assert (
+        frame.stamp == pytest.approx(stamps[2], abs=1e-9)
+        and frame.sequence == 3
+        and np.array_equal(frame.rgb, frames[2])
+    )
+    assert np.allclose(frame.depth, 0.252) and frame.depth.dtype == np.float32
+    assert cam.frame_at(stamps[2] + 0.02) is frame  # decoded once
+    source = CameraSource(cam, period=1 / 30)
+    simulator = Simulator(source)
+    seen = {}
+    for k in range(1, 4):
+        simulator.AdvanceTo(stamps[k] + 1e-3)  # its update at the frame's instant took it
+        context = simulator.get_context()
+        rgb = source.GetOutputPort("rgb_image").Eval(context).data[:, :, :3]
+        seen[float(source.GetOutputPort("image_time").Eval(context)[0])] = rgb.copy()
+    assert list(seen) == pytest.approx(stamps[1:], abs=1e-9) and all(
+        np.array_equal(seen[t], frames[k + 1]) for k, t in enumerate(seen)
+    )
+    simulator.AdvanceTo(stamps[-1] + 0.2)
+    assert cam.status == "ended"
+    cam.stop()
 
 
 KILLED_WRITER = textwrap.dedent(
@@ -223,24 +268,40 @@ def test_replay_with_a_changed_field_shows_where_the_runs_part(logged_unplug, tm
     assert before.any() and np.all(rows["diff_m"][before] == 0) and rows["diff_m"][~before][0] > 0
 
 
+def _phase_starts(log) -> dict[int, float]:
+    starts = {}
+    for m in log.json("/task/phase"):
+        starts.setdefault(int(m["phase"]), m["t"])
+    return starts
+
+
 def test_a_log_is_the_hardware_camera_for_a_dry_run(logged_unplug, tmp_path):
     """The eye-in-hand hardware path end to end against the emulator, with the log's colour and depth as its
-    camera: detected, aligning on the depth, logged, disabled at the end. (Open loop it does not reach the
-    stroke: the align judges the logged frames against the emulated robot's own estimate, which follows
-    this run's commands and not the logged ones; docs/flight_recorder.md.)"""
+    camera (played on the diagram's clock): detect, align on the depth, the stroke, the grip with the valve
+    on the set-point frames, the retreat; logged; disabled at the end."""
     path, _ = logged_unplug
     r = ckm("plug", "--hardware", "--port", "emulator", "--camera", path, "--task", "unplug", "--trials", "1",
             "--out", tmp_path, "--json", timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr
     trial = json.loads(r.stdout)["results"]["unplug"]["trials_run"][0]
-    assert trial["success"] is False  # nothing on the robot measures the outcome
+    assert trial["success"] is False and trial["reason"] == "not measured on the robot"
+    assert trial["phase_reached"] == "done"
     dry = FlightLog(tmp_path / "unplug_trial1.mcap")  # on by default on the hardware
-    assert max(m["phase"] for m in dry.json("/task/phase")) >= 2  # detect, then align
+    logged, starts = _phase_starts(FlightLog(path)), _phase_starts(dry)
+    assert set(starts) >= {1, 2, 3, 4, 5, 6}  # detect, align, stroke, grip, retreat, done
+    # the logged frames arrive when they were taken: the align ends on the frame the logged run's did
+    assert starts[3] == pytest.approx(logged[3], abs=0.1)
     assert dry.run["clock"] == "wall" and dry.count(flight_log.DEPTH) > 10
     assert any(len(a.points) for a in dry.messages(flight_log.ANNOTATIONS))  # YOLO found the plug
     assert dry.count("/hardware/link_ok") > 0 and "/truth/X_WT" not in dry.topics
     log = (tmp_path / "teensy.log").read_text()
-    setpoints = [line for line in log.splitlines() if "SETPOINT" in line]
+    setpoints = [line for line in log.splitlines() if " tx SETPOINT " in line]
+    valves = [line.rsplit(" ", 1)[1] for line in setpoints]
+    # unplug: the jaws close once, at the grip, on the set-point frames, and hold to the end
+    closes = valves.index("True")
+    assert "False" not in valves[closes:] and "True" not in valves[:closes]
+    period = 1.0 / load_scenario().control_rate
+    assert closes * period == pytest.approx(starts[4], abs=0.03)  # one a control period from 0
     assert len(setpoints) > 100 and log.rfind("DISABLE") > log.rfind("SETPOINT")  # disabled at the end
 
 

@@ -173,8 +173,10 @@ def build(
     )  # fmt: skip
     frame = 1.0 / cam.fps
     target = "plug" if trial.task == "unplug" else "socket"
-    # on the wall clock a slow frame must not stall it; a replay runs on simulated time
-    mode = "thread" if s.station.on_hardware and replay is None else "sync"
+    # on the wall clock a slow frame must not stall it; a replay, or a camera that plays a log on the
+    # diagram's clock, runs in step with its frames
+    clocked = replay is not None or getattr(getattr(hardware, "camera", None), "clocked", False)
+    mode = "thread" if s.station.on_hardware and not clocked else "sync"
     detector = builder.AddNamedSystem(
         "camera0.yolo", YoloDetector(model, target, period=frame * s.detect_every, offset=1e-4, mode=mode)
     )
