@@ -256,6 +256,35 @@ def test_replay_of_a_simulated_log_gives_the_very_commands(logged_unplug, tmp_pa
     assert replayed.json("/task/phase")[-1]["phase"] == FlightLog(path).json("/task/phase")[-1]["phase"]
 
 
+HEART = (
+    "{heart_duration: 12.0, first_points: 4, approach_time: 1.0, calibration_offsets: [-0.01, 0.01],"
+    " calibration_settle: 0.6}"
+)
+
+
+def test_a_heart_run_logs_and_replays_to_the_very_commands(tmp_path):
+    """The eye-to-hand experiment logs through the same recorder: the fixed camera's frames with the laser
+    dot drawn on them, the calibration in the run record; its replay computes the very set-points."""
+    r = ckm("heart", "--points", "42", "--runs", "1", "--jobs", "1", "--log", "--out", tmp_path,
+            "--scenario-text", HEART, "--json")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    run = json.loads(r.stdout)["results"]["42"]["runs"][0]
+    path = tmp_path / "heart_42_run1.mcap"
+    assert run["log"] == str(path)
+    log = FlightLog(path)
+    assert log.run["experiment"] == "heart" and log.run["case"] == {"points": 42}
+    assert np.asarray(log.run["image_map"]["R"]).shape == (2, 2)
+    assert log.count(flight_log.COLOUR) >= run["frames"] > 20  # the approach's frames too
+    assert flight_log.DEPTH not in log.topics and {"/truth/dot_pixel", "/task/features"} <= log.topics
+    rings = [a.circles for a in log.messages(flight_log.ANNOTATIONS) if a.circles]
+    assert len(rings) > 30  # the dot, found
+    r = ckm("replay", path, "--out", tmp_path / "replay", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["experiment"] == "heart" and out["frames"] > 30 and out["commands_compared"] > 150
+    assert out["max_command_difference"] == 0.0 and out["first_divergence_time_s"] is None
+
+
 def test_replay_with_a_changed_field_shows_where_the_runs_part(logged_unplug, tmp_path):
     path, _ = logged_unplug
     r = ckm("replay", path, "--out", tmp_path, "--json", "--scenario-text", "gain: 0.8")

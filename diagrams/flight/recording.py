@@ -6,6 +6,7 @@ health on hardware, the truth in simulation under ``/truth``) and the experiment
 attachments, and a ``run`` record of what ran.
 """
 
+import contextlib
 import hashlib
 import shlex
 import subprocess
@@ -72,6 +73,36 @@ def open_log(
         },
     )
     return writer
+
+
+def status_period(scenario, replay=None) -> float:
+    """How often the station's slider status changes: the plant's step, the hardware's control period or
+    the replayed log's."""
+    if replay is not None:
+        return replay.status_period
+    return 1.0 / scenario.control_rate if scenario.station.on_hardware else scenario.plant.time_step
+
+
+@contextlib.contextmanager
+def trial_log(path: Path, experiment: str, scenario, run: dict, colour_format, *, replay=None, camera=None):
+    """One trial's writer (None without ``colour_format``), closed however the trial ends. ``run``: the
+    case, seed and tag (and what else the experiment's replay needs); the periods are added from the
+    ``scenario`` and its ``camera`` (default ``scenario.camera``)."""
+    if not colour_format:
+        yield None
+        return
+    camera = camera or scenario.camera
+    run = {
+        **run,
+        "control_period": 1.0 / scenario.control_rate,
+        "status_period": status_period(scenario, replay),
+        "camera_period": 1.0 / camera.fps,
+    }
+    writer = open_log(path, experiment, scenario, run, colour_format=colour_format)
+    try:
+        yield writer
+    finally:
+        writer.close()
 
 
 def _positions(key: str):

@@ -32,8 +32,9 @@ class Heart(Experiment):
     json_name = "heart.json"
     payload_name = "heart_tracking"
     unit = "run"
-    files = "heart_*.csv/.png/.html"
-    output_globs = ("heart_*.csv", "heart_*.png", "heart_*.html", "teensy.log")
+    files = "heart_*.csv/.png/.html/.mcap"
+    output_globs = ("heart_*.csv", "heart_*.png", "heart_*.html", "heart_*.mcap", "teensy.log")
+    logs = True
     success_means = "RMSE below the paper's for its point count"
     campaign_metrics = (
         "rmse",
@@ -94,10 +95,21 @@ class Heart(Experiment):
             record=record,
             progress=progress,
             hardware=hardware,
+            log=trial.log,
         )
         if record:
             plot_run(out_dir / f"heart_{n}.png", data, n)
         return metrics
+
+    def replay(self, log, scenario, out: Path) -> Path:
+        from diagrams.experiments.heart.experiment import replay_run
+        from diagrams.flight.replay import end_time, replay_inputs
+
+        if "image_map" not in log.run:
+            from ckm_drake.flight_log.reader import LogError
+
+            raise LogError(f"{log.path}: its run record has no 'image_map' (the calibration)")
+        return replay_run(scenario, log.run, replay_inputs(log), out, end_time(log))
 
     def judge(self, case: dict, metrics: dict) -> tuple[bool, str]:
         from ckm_drake.heart import PAPER_TABLE4

@@ -25,9 +25,11 @@ from ckm_drake.servo import FeatureMeasurement, Gain, ImageToRobotMap, fit_image
 from diagrams import runner
 from diagrams.experiments.heart.scenario import HeartScenario
 from diagrams.experiments.heart.scene import screen_hides_below, screen_scene
+from diagrams.flight import recording
 from diagrams.stations import make_station
 from diagrams.stations.session import Hardware
 from systems.eye_to_hand_servo import EyeToHandServo
+from systems.flight_recorder import AnnotationStream
 from systems.heart_reference import HeartReference
 from systems.laser_dot_detector import LaserDotDetector
 from systems.sim_camera import SimCameraConfig
@@ -73,10 +75,24 @@ def _log_inputs(cam: SimCameraConfig) -> list[runner.LogInput]:
         runner.LogInput("target_index", ["target_index"]),
         runner.LogInput("target", ["target_x", "target_y"]),
         runner.LogInput("features", ["dot_x", "dot_y", "valid"], FeatureMeasurement(), _features),
-        runner.LogInput("p_WS", ["true_x", "true_y"], convert=project, size=3),
+        runner.LogInput("p_WS", ["true_x", "true_y"], convert=project, size=3, topic="/truth/dot_pixel"),
         runner.LogInput("saturated", ["saturated"]),
         *runner.ESTIMATE_INPUTS,
     ]
+
+
+def annotate(values: dict):
+    """The flight log's drawing of the laser dot the detector found (a ring at its centre); None before the
+    first frame."""
+    m = values["annotation_features"]
+    if not np.isfinite(m.time):
+        return None
+    circles, texts = [], []
+    if m.valid:
+        u, v = map(float, m.pixels[0])
+        circles.append((u, v, 12.0, (0.0, 1.0, 0.0, 1.0)))
+        texts.append((u + 9, v, f"dot {m.confidence:.2f}"))
+    return m.time, [], circles, texts
 
 
 def _rates(scenario: HeartScenario) -> dict:
@@ -127,10 +143,13 @@ def build(
     sink=None,
     meshcat: Meshcat | None = None,
     hardware: Hardware | None = None,
+    writer=None,
+    replay=None,
 ):
     """Station + detector + controller as a Diagram: with ``image_map`` the closed loop, without it the
     calibration rig, whose ``arc_command`` input takes the arc parameters to hold. The reference visits
-    ``points`` in ``duration`` [s] (default: the whole heart's). Returns (diagram, camera config)."""
+    ``points`` in ``duration`` [s] (default: the whole heart's). With ``writer`` (a ``FlightLogWriter``)
+    the run is logged; with ``replay`` the station is a log's. Returns (diagram, camera config)."""
     builder = DiagramBuilder()
     cam = camera_config(scenario, seed, points if image_map is not None else None)
     station = builder.AddNamedSystem(
@@ -148,6 +167,7 @@ def build(
             ),
             meshcat=meshcat,
             meshcat_publish_period=scenario.meshcat_publish_period,
+            replay=replay,
         ),
     )
     frame = 1.0 / cam.fps
@@ -170,19 +190,37 @@ def build(
         for port in ("desired_feature", "desired_feature_rate"):
             builder.Connect(reference.GetOutputPort(port), servo.GetInputPort(port))
         saturated = vk.GetOutputPort("saturated")
-    if sink is not None:
-        logger = builder.AddNamedSystem("log.frames", runner.FrameLogger(_log_inputs(cam), frame, 3e-4, sink))
-        builder.Connect(detector.GetOutputPort("features"), logger.GetInputPort("features"))
-        builder.Connect(reference.GetOutputPort("target"), logger.GetInputPort("target"))
-        builder.Connect(reference.GetOutputPort("target_index"), logger.GetInputPort("target_index"))
-        builder.Connect(saturated, logger.GetInputPort("saturated"))
-        truth = (
+    sources = {
+        "features": detector.GetOutputPort("features"),
+        "target": reference.GetOutputPort("target"),
+        "target_index": reference.GetOutputPort("target_index"),
+        "saturated": saturated,
+    }
+    if sink is not None or writer is not None:
+        sources["p_WS"] = (
             station.GetOutputPort("truth.p_WS")
             if station.HasOutputPort("truth.p_WS")
             else runner.nan_source(builder, "log.no_spot_truth", 3)
         )
-        builder.Connect(truth, logger.GetInputPort("p_WS"))
+    if sink is not None:
+        logger = builder.AddNamedSystem("log.frames", runner.FrameLogger(_log_inputs(cam), frame, 3e-4, sink))
+        for name, port in sources.items():
+            builder.Connect(port, logger.GetInputPort(name))
         runner.connect_estimate_logging(builder, station, logger)
+    if writer is not None:
+        s = scenario
+        features = {"annotation_features": FeatureMeasurement()}
+        recording.add_recorder(
+            builder, station, writer,
+            command=builder.GetSubsystemByName("control.cable_mapper").GetOutputPort("slider_setpoints"),
+            control_period=1.0 / s.control_rate, status_period=recording.status_period(s, replay),
+            sample_period=frame, camera=cam if replay is None else None,
+            streams=recording.task_streams(
+                [item for item in _log_inputs(cam) if item.name in sources], sources, frame, 3e-4
+            ),
+            annotations=[(AnnotationStream(features, annotate, frame, 3e-4),
+                          {"annotation_features": sources["features"]})],
+        )  # fmt: skip
     builder.ExportOutput(detector.GetOutputPort("features"), "features")
     if station.HasOutputPort("hardware.link_ok"):
         builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
@@ -238,20 +276,22 @@ def run_once(
     record: bool = False,
     progress=None,
     hardware: Hardware | None = None,
+    log: str | None = None,
 ) -> tuple[dict, np.ndarray]:
     """One heart run; writes ``{tag}.csv`` row by row (kept if the run fails) and returns its metrics and
-    its rows."""
-    intr = scenario.camera.intrinsics()
-    points = centred_heart(num_points, (intr.cx, intr.cy))
-    if scenario.first_points:
-        points = points[: scenario.first_points]
-    duration = scenario.heart_duration * len(points) / num_points  # the first points at the full heart's pace
+    its rows. ``log`` ('png' or 'jpeg', the colour's format) writes ``{tag}.mcap``, the flight log, also
+    when the run fails."""
+    points, duration = reference_points(scenario, num_points)
     end = scenario.approach_time + duration
     cam = camera_config(scenario, seed)
     columns = runner.log_columns(_log_inputs(cam))
     top = screen_height(scenario) + scenario.camera_to_screen  # the camera above the screen
     meshcat = runner.new_meshcat(record, frame=([-0.2, -0.2, 0.0], [0.2, 0.2, top]))
-    with runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows):
+    log_path = out_dir / f"{tag}.mcap"
+    with (
+        runner.csv_log(out_dir / f"{tag}.csv", columns) as (sink, rows),
+        open_run_log(log_path, scenario, num_points, image_map, seed, tag, log) as writer,
+    ):
         diagram, _ = build(
             scenario,
             seed=seed,
@@ -261,6 +301,7 @@ def run_once(
             sink=sink,
             meshcat=meshcat,
             hardware=hardware,
+            writer=writer,
         )
         simulator = runner.make_simulator(diagram, scenario.station.on_hardware)
         wall = time.perf_counter()
@@ -281,11 +322,52 @@ def run_once(
             "wall_s": wall,
             "real_time_factor": end / wall,
             "csv": str(out_dir / f"{tag}.csv"),
+            "log": str(log_path) if log else None,
         }
     )
     del diagram, simulator
     gc.collect()
     return metrics, data
+
+
+def reference_points(scenario: HeartScenario, num_points: int) -> tuple[np.ndarray, float]:
+    """The heart's points [px] (its ``first_points`` only, where the scenario says) and the time the
+    reference takes over them [s]: the first points at the whole heart's pace."""
+    intr = scenario.camera.intrinsics()
+    points = centred_heart(num_points, (intr.cx, intr.cy))
+    if scenario.first_points:
+        points = points[: scenario.first_points]
+    return points, scenario.heart_duration * len(points) / num_points
+
+
+def open_run_log(path: Path, scenario: HeartScenario, num_points: int, image_map: ImageToRobotMap, seed: int,
+                 tag: str, colour_format, replay=None):  # fmt: skip
+    """The run's flight log (None without ``colour_format``), with the calibration a replay needs."""
+    run = {
+        "case": {"points": num_points}, "seed": seed, "tag": tag,
+        "image_map": {"R": np.asarray(image_map.R).tolist(), "T": np.asarray(image_map.T).tolist(),
+                      "residual_rms_m": image_map.residual_rms},
+    }  # fmt: skip
+    cam = camera_config(scenario, seed)
+    return recording.trial_log(path, "heart", scenario, run, colour_format, replay=replay, camera=cam)
+
+
+def replay_run(scenario: HeartScenario, run: dict, replay, out_dir: Path, end: float) -> Path:
+    """The logged run's detector and controller against the log (``replay``, a replay station's input),
+    open loop, to ``end`` [s]; its own log is ``out_dir/replay.mcap`` (returned)."""
+    num_points, seed = int(run["case"]["points"]), int(run["seed"])
+    m = run["image_map"]
+    image_map = ImageToRobotMap(np.array(m["R"]), np.array(m["T"]), m["residual_rms_m"])
+    points, duration = reference_points(scenario, num_points)
+    path = out_dir / "replay.mcap"
+    with open_run_log(path, scenario, num_points, image_map, seed, "replay", "png", replay) as writer:
+        diagram, _ = build(
+            scenario, seed=seed, image_map=image_map, points=points, duration=duration, writer=writer,
+            replay=replay,
+        )  # fmt: skip
+        simulator = runner.make_simulator(diagram, on_hardware=False)
+        runner.advance(simulator, diagram, end)
+    return path
 
 
 def heart_metrics(data: np.ndarray, columns: list[str], num_points: int) -> dict:

@@ -132,14 +132,6 @@ def annotate(values: dict):
     return target.time, boxes, circles, texts
 
 
-def status_period(scenario: PlugScenario, replay=None) -> float:
-    """How often the station's slider status changes: the plant's step, the hardware's control period or
-    the replayed log's."""
-    if replay is not None:
-        return replay.status_period
-    return 1.0 / scenario.control_rate if scenario.station.on_hardware else scenario.plant.time_step
-
-
 def build(
     scenario: PlugScenario,
     trial: Trial,
@@ -243,7 +235,8 @@ def build(
         recording.add_recorder(
             builder, station, writer,
             command=builder.GetSubsystemByName("control.cable_mapper").GetOutputPort("slider_setpoints"),
-            control_period=1.0 / s.control_rate, status_period=status_period(s, replay), sample_period=frame,
+            control_period=1.0 / s.control_rate, status_period=recording.status_period(s, replay),
+            sample_period=frame,
             camera=cam if replay is None else None,
             streams=recording.task_streams(task, sources, frame, 4e-4),
             annotations=[(annotations, {
@@ -361,23 +354,11 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
     return result, data
 
 
-@contextlib.contextmanager
-def open_trial_log(
-    path: Path, scenario: PlugScenario, task: str, seed: int, tag: str, colour_format, replay=None
-):
+def open_trial_log(path: Path, scenario: PlugScenario, task: str, seed: int, tag: str, colour_format,
+                   replay=None):  # fmt: skip
     """The trial's flight log (None without ``colour_format``), closed however the trial ends."""
-    if not colour_format:
-        yield None
-        return
-    run = {
-        "case": {"task": task}, "seed": seed, "tag": tag, "control_period": 1.0 / scenario.control_rate,
-        "status_period": status_period(scenario, replay), "camera_period": 1.0 / scenario.camera.fps,
-    }  # fmt: skip
-    writer = recording.open_log(path, "plug", scenario, run, colour_format=colour_format)
-    try:
-        yield writer
-    finally:
-        writer.close()
+    run = {"case": {"task": task}, "seed": seed, "tag": tag}
+    return recording.trial_log(path, "plug", scenario, run, colour_format, replay=replay)
 
 
 def replay_trial(
