@@ -9,8 +9,10 @@ waits for the encoder rather than filling the memory.
 """
 
 import collections
+import contextlib
 import json
 import math
+import os
 import threading
 import time
 from pathlib import Path
@@ -22,20 +24,11 @@ from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
+from ckm_drake.flight_log import png
+
 COLOUR_FORMATS = ("png", "jpeg")
-# zlib's Huffman coding only (its match search costs most and finds little in a noisy image) after the
-# "sub" filter: half the time of libpng's adaptive filters, and 4 % larger
-PNG_COLOUR = [
-    cv2.IMWRITE_PNG_COMPRESSION, 1,
-    cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY,
-    cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
-]  # fmt: skip
-# depth is smooth with runs of equal values
-PNG_DEPTH = [
-    cv2.IMWRITE_PNG_COMPRESSION, 1,
-    cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
-    cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
-]  # fmt: skip
+NICENESS = 19
+"""The writer thread's: it takes the cores the renderer and the detector leave idle."""
 
 
 def nanoseconds(t: float) -> int:
@@ -186,6 +179,9 @@ class FlightLogWriter:
             self._wake.set()
 
     def _work(self) -> None:
+        if hasattr(os, "setpriority"):  # Linux: a thread's own niceness; the run's threads go first
+            with contextlib.suppress(OSError):
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), NICENESS)
         last_flush = time.monotonic()
         while True:
             self._wake.wait(timeout=min(0.05, self._flush_period))
@@ -236,15 +232,12 @@ class FlightLogWriter:
         if fmt == "jpeg":
             bgr = cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
             ok, data = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, self._jpeg_quality])
-        elif pixels.ndim == 3:
-            ok, data = cv2.imencode(".png", cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR), PNG_COLOUR)
+            if not ok:
+                raise RuntimeError(f"{topic}: the image at t = {t} s did not encode")
+            data = data.tobytes()
         else:
-            ok, data = cv2.imencode(".png", millimetres(pixels), PNG_DEPTH)
-        if not ok:
-            raise RuntimeError(f"{topic}: the image at t = {t} s did not encode")
-        message = fm.CompressedImage(
-            timestamp=_stamp(stamp), frame_id=frame_id, data=data.tobytes(), format=fmt
-        )
+            data = png.encode(pixels if pixels.ndim == 3 else millimetres(pixels))
+        message = fm.CompressedImage(timestamp=_stamp(stamp), frame_id=frame_id, data=data, format=fmt)
         self._channel(topic, fc.CompressedImageChannel).log(message, log_time=nanoseconds(t))
 
     def _write_calibration(self, topic, t, stamp, K, width, height, frame_id) -> None:
