@@ -174,29 +174,32 @@ class LogCamera:
 
     def start(self) -> "LogCamera":
         from ckm_drake import flight_log
-        from ckm_drake.flight_log.reader import FlightLog, LogError, stamp_seconds
+        from ckm_drake.flight_log.reader import FlightLog, LogError
 
         try:
             log = FlightLog(self.path)
+            self._frames = [f for f in log.frames() if f.colour is not None]
         except LogError as e:
             raise CameraError(str(e)) from e
-        colour = log.messages(flight_log.COLOUR)
-        if not colour:
+        if not self._frames:
             raise CameraError(f"{self.path}: no camera frames ({flight_log.COLOUR}) in it")
-        depth = dict(zip(log.log_times(flight_log.DEPTH), log.messages(flight_log.DEPTH), strict=True))
-        times = log.log_times(flight_log.COLOUR)
-        self._frames = [(c, depth.get(t)) for t, c in zip(times, colour, strict=True)]
-        self._stamps = [stamp_seconds(c) for c in colour]
-        self._period = float(np.median(np.diff(self._stamps))) if len(colour) > 1 else 0.0
-        self.has_depth = bool(depth)
+        self._stamps = [f.image_time for f in self._frames]
+        self._period = float(np.median(np.diff(self._stamps))) if len(self._stamps) > 1 else 0.0
+        self.has_depth = any(f.depth is not None for f in self._frames)
         calibration = log.messages(flight_log.CALIBRATION)
         self.K = np.array(calibration[0].K).reshape(3, 3) if calibration else None
         self._decoded = None
         self._status = "ok"
+        # decoded once now, before the robot is enabled: the first also draws a simulated camera's noise
+        # bank (a few tenths of a second, longer than the Teensy's watchdog lets the diagram stall)
+        self.frame_at(self._stamps[0])
+        self._decoded = None
         return self
 
     def frame_at(self, t: float) -> Frame | None:
-        from ckm_drake.flight_log.reader import decode_image
+        """The newest frame taken at or before ``t`` [s]; CameraError if it does not give the pixels the
+        logged run saw."""
+        from ckm_drake.flight_log.reader import LogError
 
         k = bisect.bisect_right(self._stamps, t + 1e-9) - 1
         if self._stamps and t > self._stamps[-1] + self._period:
@@ -204,9 +207,11 @@ class LogCamera:
         if k < 0:
             return None
         if self._decoded is None or self._decoded.sequence != k + 1:
-            colour, depth = self._frames[k]
-            z = decode_image(depth).astype(np.float32) * np.float32(1e-3) if depth is not None else None
-            self._decoded = Frame(decode_image(colour), self._stamps[k], k + 1, z)
+            try:
+                rgb, z = self._frames[k].load()
+            except LogError as e:
+                raise CameraError(str(e)) from e
+            self._decoded = Frame(rgb, self._stamps[k], k + 1, z)
         return self._decoded
 
     def stop(self) -> None:

@@ -1,6 +1,7 @@
 """Logs a run to its flight log (``ckm_drake/flight_log``) from publish events: it never changes the run."""
 
 import dataclasses
+import zlib
 from collections.abc import Callable
 
 import numpy as np
@@ -34,7 +35,9 @@ class Stream:
 class CameraStream:
     """The camera's frames, each logged once, when its ``image_time`` changes (checked every ``period``
     at offset 0: the camera's own instants): colour, depth (with ``depth``), the calibration and
-    ``/camera0/frame`` (the exact times)."""
+    ``/camera0/frame`` (the exact times, and the CRC-32 of the RGB pixels the run saw). With ``rendered``
+    the colour logged is a simulated camera's image before its noise (``rendered_rgb_image``), the noise
+    being a function of its seed and the image time (``ckm_drake.image_noise``)."""
 
     period: float
     K: np.ndarray
@@ -42,6 +45,7 @@ class CameraStream:
     height: int
     depth: bool = False
     frame_id: str = "C"
+    rendered: bool = False
 
 
 @dataclasses.dataclass
@@ -68,6 +72,7 @@ class FlightRecorder(LeafSystem):
         - rgb_image (with a CameraStream)
         - image_time (with a CameraStream)
         - depth_image (with a CameraStream with depth)
+        - rendered_rgb_image (with a CameraStream of a rendered image)
         - (one per AnnotationStream input)
 
     Publish events only: each sees what the events at its instant see, the state before their updates.
@@ -92,6 +97,10 @@ class FlightRecorder(LeafSystem):
         if camera is not None:
             self._rgb = self.DeclareAbstractInputPort("rgb_image", AbstractValue.Make(ImageRgba8U()))
             self._time = self.DeclareVectorInputPort("image_time", 1)
+            if camera.rendered:
+                self._rendered = self.DeclareAbstractInputPort(
+                    "rendered_rgb_image", AbstractValue.Make(ImageRgba8U())
+                )
             if camera.depth:
                 self._depth = self.DeclareAbstractInputPort(
                     "depth_image", AbstractValue.Make(ImageDepth32F())
@@ -112,7 +121,7 @@ class FlightRecorder(LeafSystem):
         if self._camera is not None:
             stamp = float(self._time.Eval(context)[0])
             self._written["camera"] = stamp
-            self._writer.json("/camera0/frame", context.get_time(), {"image_time": stamp, "initial": True})
+            self._writer.json(flight_log.FRAME, context.get_time(), {"image_time": stamp, "initial": True})
 
     def _stream_publisher(self, stream: Stream, port):
         def publish(context) -> None:
@@ -134,15 +143,18 @@ class FlightRecorder(LeafSystem):
             return
         self._written["camera"] = stamp
         t, cam, w = context.get_time(), self._camera, self._writer
-        rgb = self._rgb.Eval(context)
-        if rgb.width() > 0:
-            w.colour(flight_log.COLOUR, t, stamp, image_to_rgb(rgb), cam.frame_id)
+        seen = self._rgb.Eval(context)
+        frame = {"image_time": stamp, "colour": seen.width() > 0}
+        if seen.width() > 0:
+            logged = self._rendered.Eval(context) if cam.rendered else seen
+            w.colour(flight_log.COLOUR, t, stamp, image_to_rgb(logged), cam.frame_id)
+            frame["crc32"] = zlib.crc32(np.ascontiguousarray(image_to_rgb(seen)))
         if cam.depth:
             depth = self._depth.Eval(context)
             if depth.width() > 0:
                 w.depth(flight_log.DEPTH, t, stamp, depth.data[:, :, 0], cam.frame_id)
         w.calibration(flight_log.CALIBRATION, t, stamp, cam.K, cam.width, cam.height, cam.frame_id)
-        w.json("/camera0/frame", t, {"image_time": stamp, "colour": rgb.width() > 0})
+        w.json(flight_log.FRAME, t, frame)
 
     def _annotation_publisher(self, k: int, stream: AnnotationStream, ports: dict):
         def publish(context) -> None:

@@ -10,8 +10,10 @@ import subprocess
 import sys
 import textwrap
 import time
+import zlib
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -80,10 +82,44 @@ def test_round_trip_is_exact_and_uses_foxglove_schemas(tmp_path):
     assert schemas["/x"].encoding == "jsonschema"
 
 
+@pytest.mark.parametrize(
+    "shape, dtype", [((48, 64, 3), np.uint8), ((1, 1, 3), np.uint8), ((37, 53), np.uint16)]
+)
+def test_png_encoder_round_trips_through_opencv(shape, dtype):
+    """The flight log's own PNG encoder (sub filter, ISA-L deflate) gives files any PNG reader reads back
+    exactly: random pixels, both byte orders' halves of 16-bit values, one-pixel images."""
+    from ckm_drake.flight_log.png import encode
+
+    pixels = np.random.default_rng(11).integers(0, np.iinfo(dtype).max + 1, shape, dtype=dtype)
+    back = cv2.imdecode(np.frombuffer(encode(pixels), np.uint8), cv2.IMREAD_UNCHANGED)
+    back = cv2.cvtColor(back, cv2.COLOR_BGR2RGB) if back.ndim == 3 else back
+    assert back.dtype == dtype and np.array_equal(back, pixels)
+    with pytest.raises(ValueError, match="allowed"):
+        encode(pixels.astype(np.float32))
+
+
+def _camera_log(path, frames, stamps, *, noise=None, crc=None):
+    """A log of these RGB frames taken at ``stamps``, logged a frame later, with a depth each; with ``noise``
+    (a ColourNoise) the frames are logged before it, as a simulated camera's."""
+    with FlightLogWriter(path) as w:
+        w.metadata(flight_log.RUN, {"experiment": "plug"})
+        if noise is not None:
+            w.metadata(
+                flight_log.CAMERA, {"colour": "rendered", "noise_std": noise.std, "noise_seed": noise.seed}
+            )
+        for k, (rgb, stamp) in enumerate(zip(frames, stamps, strict=True)):
+            t = stamp + 1 / 30
+            w.colour(flight_log.COLOUR, t, stamp, rgb, "C")
+            w.depth(flight_log.DEPTH, t, stamp, np.full(rgb.shape[:2], 0.25 + 0.001 * k), "C")
+            seen = noise.apply(rgb, stamp) if noise is not None else rgb
+            w.json(
+                flight_log.FRAME, t, {"image_time": stamp, "colour": True, "crc32": crc or zlib.crc32(seen)}
+            )
+
+
 def test_a_log_camera_plays_on_the_diagram_clock(tmp_path):
     """``LogCamera.frame_at(t)``: the newest frame taken at or before t, with its depth in metres, whatever
-    the wall clock; a ``CameraSource`` on it stamps the frames with the times they were taken (to the
-    nanosecond, a log's resolution)."""
+    the wall clock; a ``CameraSource`` on it stamps the frames with the times they were taken."""
     from pydrake.systems.analysis import Simulator
 
     from hardware_interface.cameras import LogCamera
@@ -92,20 +128,11 @@ def test_a_log_camera_plays_on_the_diagram_clock(tmp_path):
     rng = np.random.default_rng(5)
     frames = [rng.integers(0, 256, (24, 32, 3), dtype=np.uint8) for _ in range(4)]
     stamps = [3.0 + k / 30 for k in range(4)]
-    path = tmp_path / "cam.mcap"
-    with FlightLogWriter(path) as w:
-        w.metadata(flight_log.RUN, {"experiment": "plug"})
-        for k, (rgb, stamp) in enumerate(zip(frames, stamps, strict=True)):
-            w.colour(flight_log.COLOUR, stamp + 1 / 30, stamp, rgb, "C")
-            w.depth(flight_log.DEPTH, stamp + 1 / 30, stamp, np.full((24, 32), 0.25 + 0.001 * k), "C")
-    cam = LogCamera(path).start()
+    _camera_log(tmp_path / "cam.mcap", frames, stamps)
+    cam = LogCamera(tmp_path / "cam.mcap").start()
     assert cam.clocked and cam.has_depth and cam.frame_at(2.99) is None and cam.status == "ok"
     frame = cam.frame_at(stamps[2] + 0.01)
-    assert (
-        frame.stamp == pytest.approx(stamps[2], abs=1e-9)
-        and frame.sequence == 3
-        and np.array_equal(frame.rgb, frames[2])
-    )
+    assert frame.stamp == stamps[2] and frame.sequence == 3 and np.array_equal(frame.rgb, frames[2])
     assert np.allclose(frame.depth, 0.252) and frame.depth.dtype == np.float32
     assert cam.frame_at(stamps[2] + 0.02) is frame  # decoded once
     source = CameraSource(cam, period=1 / 30)
@@ -116,12 +143,37 @@ def test_a_log_camera_plays_on_the_diagram_clock(tmp_path):
         context = simulator.get_context()
         rgb = source.GetOutputPort("rgb_image").Eval(context).data[:, :, :3]
         seen[float(source.GetOutputPort("image_time").Eval(context)[0])] = rgb.copy()
-    assert list(seen) == pytest.approx(stamps[1:], abs=1e-9) and all(
+    assert list(seen) == stamps[1:] and all(
         np.array_equal(seen[t], frames[k + 1]) for k, t in enumerate(seen)
     )
     simulator.AdvanceTo(stamps[-1] + 0.2)
     assert cam.status == "ended"
     cam.stop()
+
+
+def test_a_simulated_camera_is_logged_before_its_noise_and_played_with_it(tmp_path):
+    """A simulated camera's colour is logged as rendered, with the noise's seed: a log's frames give the
+    very pixels the run saw (their CRC-32 checked), and another noise is refused in one line."""
+    from ckm_drake.image_noise import ColourNoise
+    from hardware_interface.cameras import CameraError, LogCamera
+
+    rendered = [np.full((24, 32, 3), 90 + 10 * k, np.uint8) for k in range(3)]
+    stamps = [0.5 + k / 30 for k in range(3)]
+    noise = ColourNoise(2.0, seed=4)
+    _camera_log(tmp_path / "sim.mcap", rendered, stamps, noise=noise)
+    frames = FlightLog(tmp_path / "sim.mcap").frames()
+    for frame, image, stamp in zip(frames, rendered, stamps, strict=True):
+        rgb, depth = frame.load()
+        assert frame.image_time == stamp and np.array_equal(rgb, ColourNoise(2.0, seed=4).apply(image, stamp))
+        assert 1.5 < np.std(rgb.astype(float) - image) < 2.5  # the noise is there: 2 levels
+    assert np.array_equal(
+        LogCamera(tmp_path / "sim.mcap").start().frame_at(stamps[1]).rgb, frames[1].load()[0]
+    )
+    _camera_log(tmp_path / "other.mcap", rendered, stamps, noise=noise, crc=12345)
+    with pytest.raises(LogError, match="does not give the pixels the run saw"):
+        FlightLog(tmp_path / "other.mcap").frames()[0].load()
+    with pytest.raises(CameraError, match="CRC-32"):
+        LogCamera(tmp_path / "other.mcap").start().frame_at(stamps[0])
 
 
 KILLED_WRITER = textwrap.dedent(
@@ -373,14 +425,14 @@ def test_bad_logs_are_refused_in_one_line(kind, tmp_path):
     elif kind == "not_mcap":
         path.write_text("t,x\n0,1\n")
     elif kind == "other_experiment":
-        _log_with(path, PLUG_RUN | {"experiment": "heart"})
+        _log_with(path, PLUG_RUN | {"experiment": "velocity"})  # it has no replay
     elif kind == "no_topics":
         _log_with(path, PLUG_RUN, [flight_log.SLIDER_COMMAND])
     r = ckm("replay", path, "--out", tmp_path / "out")
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and str(path) in r.stderr
     word = {"missing": "no such file", "truncated": "truncated", "not_mcap": "not an MCAP file",
-            "other_experiment": "'heart'", "no_topics": flight_log.SLIDER_STATUS}[kind]  # fmt: skip
+            "other_experiment": "'velocity'", "no_topics": flight_log.SLIDER_STATUS}[kind]  # fmt: skip
     assert word in r.stderr
     assert not (tmp_path / "out" / "replay.json").exists()
     with (

@@ -7,6 +7,7 @@ import dataclasses
 import io
 import json
 import math
+import zlib
 from pathlib import Path
 
 import cv2
@@ -16,7 +17,8 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
-from ckm_drake.flight_log import RUN
+from ckm_drake.flight_log import CAMERA, COLOUR, DEPTH, FRAME, RUN
+from ckm_drake.image_noise import ColourNoise
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -120,6 +122,68 @@ class FlightLog:
 
     def log_times(self, topic: str) -> list[int]:
         return [r.log_time for r in self._records.get(topic, ())]
+
+    @property
+    def colour_noise(self) -> ColourNoise | None:
+        """The simulated camera's noise, where the log holds its colour before it (``camera0`` record)."""
+        record = self.metadata.get(CAMERA, {})
+        if record.get("colour") != "rendered":
+            return None
+        return ColourNoise(float(record["noise_std"]), int(record["noise_seed"]))
+
+    def frames(self) -> list["LoggedFrame"]:
+        """The camera's frames, in the order taken (each with its exact log and image times)."""
+        colour = dict(zip(self.log_times(COLOUR), self.messages(COLOUR), strict=True))
+        depth = dict(zip(self.log_times(DEPTH), self.messages(DEPTH), strict=True))
+        noise = self.colour_noise
+        lossless = self.run.get("colour_format", "png") == "png"
+        out = []
+        for meta in self.json(FRAME):
+            if meta.get("initial"):
+                continue
+            ns = round(meta["t"] * 1e9)
+            if meta.get("colour") and ns not in colour:
+                raise LogError(f"{self.path}: the frame at t = {meta['t']:.3f} s has no {COLOUR} image")
+            check = meta.get("crc32") if lossless else None
+            out.append(
+                LoggedFrame(
+                    self.path, meta["t"], meta["image_time"], colour.get(ns), depth.get(ns), noise, check
+                )
+            )
+        return out
+
+
+@dataclasses.dataclass
+class LoggedFrame:
+    """One camera frame of a log: ``load()`` gives the pixels the run saw."""
+
+    path: Path
+    t: float
+    """When it was logged [s]."""
+    image_time: float
+    """When it was taken [s]."""
+    colour: object
+    depth: object
+    noise: ColourNoise | None
+    """Added to the logged colour (a simulated camera's, logged before its noise)."""
+    crc32: int | None
+    """Of the RGB pixels the run saw, where the log is lossless."""
+
+    def load(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(RGB (H, W, 3) uint8, depth (H, W) float32 [m], 0 where none); LogError if the colour is not the
+        run's (its CRC-32)."""
+        rgb = decode_image(self.colour) if self.colour is not None else None
+        if rgb is not None and self.noise is not None:
+            rgb = self.noise.apply(rgb, self.image_time)
+        if rgb is not None and self.crc32 is not None and zlib.crc32(rgb) != self.crc32:
+            raise LogError(
+                f"{self.path}: the frame taken at {self.image_time:.4f} s does not give the pixels the run "
+                "saw (CRC-32); written by another version of the camera's noise?"
+            )
+        z = None
+        if self.depth is not None:  # the millimetres back to metres as a D435i's z16 unit gives them
+            z = decode_image(self.depth).astype(np.float32) * np.float32(1e-3)
+        return rgb, z
 
 
 def decode_image(message) -> np.ndarray:

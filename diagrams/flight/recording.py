@@ -22,6 +22,8 @@ from ckm_drake.flight_log.writer import FlightLogWriter
 from systems.flight_recorder import CameraStream, FlightRecorder, Stream
 
 ROOT = Path(__file__).resolve().parents[2]
+RENDERED = "truth.camera0.rendered_rgb_image"
+"""The simulated station's image before its noise."""
 
 
 def code_version() -> str:
@@ -207,7 +209,15 @@ def add_recorder(
         intr = camera.intrinsics()
         K = np.array([[intr.fx, 0, intr.cx], [0, intr.fy, intr.cy], [0, 0, 1]])
         has_depth = station.HasOutputPort("camera0.depth_image")
-        camera_stream = CameraStream(1.0 / camera.fps, K, camera.width, camera.height, depth=has_depth)
+        rendered = camera.noise_std > 0 and station.HasOutputPort(RENDERED)
+        camera_stream = CameraStream(
+            1.0 / camera.fps, K, camera.width, camera.height, depth=has_depth, rendered=rendered
+        )
+        if rendered:  # the noise is the seed's and the image time's: the image before it is logged
+            writer.metadata(
+                flight_log.CAMERA,
+                {"colour": "rendered", "noise_std": camera.noise_std, "noise_seed": camera.seed},
+            )
     recorder = builder.AddNamedSystem(
         "log.flight_recorder",
         FlightRecorder(writer, [s for s, _ in wired], camera_stream, [a for a, _ in annotations]),
@@ -217,6 +227,8 @@ def add_recorder(
     if camera_stream is not None:
         for name in ("rgb_image", "image_time") + (("depth_image",) if camera_stream.depth else ()):
             builder.Connect(station.GetOutputPort(f"camera0.{name}"), recorder.GetInputPort(name))
+        if camera_stream.rendered:
+            builder.Connect(station.GetOutputPort(RENDERED), recorder.GetInputPort("rendered_rgb_image"))
     for _, ports in annotations:
         for name, port in ports.items():
             builder.Connect(port, recorder.GetInputPort(name))

@@ -10,17 +10,16 @@ commands it holds.
 
 import csv
 import dataclasses
-import functools
 import math
 from pathlib import Path
 
 import numpy as np
 
 from ckm_drake import flight_log
-from ckm_drake.flight_log.reader import FlightLog, LogError, decode_image
+from ckm_drake.flight_log.reader import FlightLog, LogError
 from diagrams.stations.replay import Replay
 
-NEEDED = (flight_log.SLIDER_STATUS, flight_log.SLIDER_COMMAND, "/camera0/frame")
+NEEDED = (flight_log.SLIDER_STATUS, flight_log.SLIDER_COMMAND, flight_log.FRAME)
 
 
 def open_log(path, experiment_names) -> FlightLog:
@@ -45,38 +44,17 @@ def replay_inputs(log: FlightLog) -> Replay:
     """What the replay station plays: the statuses and the frames (decoded when the replay takes them)."""
     run = log.run
     status = log.json(flight_log.SLIDER_STATUS)
-    frames_meta = log.json("/camera0/frame")
-    colour = dict(zip(log.log_times(flight_log.COLOUR), log.messages(flight_log.COLOUR), strict=True))
-    depth = dict(zip(log.log_times(flight_log.DEPTH), log.messages(flight_log.DEPTH), strict=True))
-    frames = []
-    for meta in frames_meta:
-        if meta.get("initial"):
-            continue
-        ns = int(round(meta["t"] * 1e9))
-        if meta.get("colour") and ns not in colour:
-            raise LogError(f"{log.path}: the frame at t = {meta['t']:.3f} s has no {flight_log.COLOUR} image")
-        frames.append(
-            (meta["t"], meta["image_time"], functools.partial(_load, colour.get(ns), depth.get(ns)))
-        )
-    initial = next((m["image_time"] for m in frames_meta if m.get("initial")), -math.inf)
+    initial = next((m["image_time"] for m in log.json(flight_log.FRAME) if m.get("initial")), -math.inf)
     return Replay(
         status_times=[m["t"] for m in status],
         status_values=[m["positions_m"] for m in status],
         status_period=run["status_period"],
         status_unrestricted=run["clock"] == "simulated",
-        frames=frames,
+        frames=[(f.t, f.image_time, f.load) for f in log.frames()],
         frame_initial_time=initial,
         camera_period=run["camera_period"],
-        depth=bool(depth),
+        depth=flight_log.DEPTH in log.topics,
     )
-
-
-def _load(colour, depth):
-    rgb = decode_image(colour) if colour is not None else None
-    z = None
-    if depth is not None:  # the millimetres back to metres as a D435i's z16 unit gives them (float32)
-        z = decode_image(depth).astype(np.float32) * np.float32(1e-3)
-    return rgb, z
 
 
 def end_time(log: FlightLog) -> float:

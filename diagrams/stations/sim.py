@@ -11,6 +11,8 @@ The station exports what the hardware can measure, under the hardware station's 
   the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time`` (and
   ``camera0.depth_image`` when the camera has depth), and the optional input ``camera0.enabled`` (0: no
   image is taken, none rendered; the last is held; not on a windowed camera, which has no sampler).
+  With camera noise, ``truth.camera0.rendered_rgb_image`` is the image before it (what a flight log stores,
+  with the noise's seed: the noise is a function of the seed and the image time).
 
 The plant's truth is exported only under ``truth.*`` (``truth.plant_state``, ``truth.X_WT``,
 ``truth.bending``, and what the experiment's scene adds, such as ``truth.p_WS``): for metrics and for the
@@ -102,6 +104,10 @@ def add_sim_station(
         rgb, stamp, *depth = add_sim_camera(builder, plant, scene_graph, camera, "camera0", moving)
         builder.ExportOutput(rgb, "camera0.rgb_image")
         builder.ExportOutput(stamp, "camera0.image_time")
+        if builder.HasSubsystemNamed("camera0.noise"):  # the render before its noise: a log's colour
+            taken = "camera0.sampler" if builder.HasSubsystemNamed("camera0.sampler") else "camera0.windowed"
+            rendered = builder.GetSubsystemByName(taken).GetOutputPort("rgb_image")
+            builder.ExportOutput(rendered, "truth.camera0.rendered_rgb_image")
         if depth:
             builder.ExportOutput(depth[0], "camera0.depth_image")
         if builder.HasSubsystemNamed("camera0.sampler"):  # a windowed camera has none (nor depth)
