@@ -4,8 +4,10 @@ annotations and transforms (so the file opens in Foxglove with no plug-in) and J
 Everything is handed to one worker thread, in batches, which encodes the images (PNG, or JPEG colour)
 and writes, so that the simulation does not wait on it; the file is flushed about every ``flush_period``
 [s] of wall time, which closes the chunk being written: a process killed outright loses at most that
-much. At most ``max_images`` images wait at a time: a run that makes them faster than they are encoded
-waits for the encoder rather than filling the memory.
+much. At most ``max_images`` images wait at a time: a simulated run that makes them faster than they
+are encoded waits for the encoder rather than filling the memory; a run on the wall clock
+(``wait_for_images=False``) drops the camera frame instead and counts it, so that logging never holds up a
+robot's set-point stream.
 """
 
 import collections
@@ -24,7 +26,7 @@ from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from ckm_drake.flight_log import png
+from ckm_drake.flight_log import COLOUR, DEPTH, png
 
 COLOUR_FORMATS = ("png", "jpeg")
 NICENESS = 19
@@ -83,6 +85,7 @@ class FlightLogWriter:
         jpeg_quality: int = 90,
         flush_period: float = 1.0,
         max_images: int = 8,
+        wait_for_images: bool = True,
     ):
         if colour_format not in COLOUR_FORMATS:
             raise ValueError(f"colour format {colour_format!r}; allowed: {', '.join(COLOUR_FORMATS)}")
@@ -99,6 +102,9 @@ class FlightLogWriter:
         self._channels: dict[str, object] = {}
         self._pending: collections.deque = collections.deque()
         self._images = threading.BoundedSemaphore(max_images)
+        self._wait_for_images = wait_for_images
+        self.dropped_frames = 0
+        """Camera frames not logged (``wait_for_images=False``): the encoder was ``max_images`` behind."""
         self._wake = threading.Event()
         self._error: BaseException | None = None
         self._closed = False
@@ -133,6 +139,24 @@ class FlightLogWriter:
         """A depth image [m] as 16-bit millimetres (0: no depth), always PNG: lossless."""
         self._put(("image", topic, t, stamp, np.array(depth_m, np.float32), frame_id, "png"))
 
+    def frame(self, t: float, stamp: float, rgb: np.ndarray, depth_m, frame_id: str) -> bool:
+        """One camera frame taken at ``stamp`` [s]: its colour (and depth [m], or None) on their topics
+        (``flight_log.COLOUR``, ``flight_log.DEPTH``). Returns False where it was dropped, not logged."""
+        images = 1 if depth_m is None else 2
+        for k in range(images):
+            if not self._images.acquire(blocking=self._wait_for_images):
+                for _ in range(k):
+                    self._images.release()
+                self.dropped_frames += 1
+                return False
+        colour = np.array(rgb[:, :, :3], np.uint8)
+        self._put(("image", COLOUR, t, stamp, colour, frame_id, self._colour_format), reserved=True)
+        if depth_m is not None:
+            self._put(
+                ("image", DEPTH, t, stamp, np.array(depth_m, np.float32), frame_id, "png"), reserved=True
+            )
+        return True
+
     def calibration(self, topic: str, t: float, stamp: float, K, width: int, height: int, frame_id: str):
         """A pinhole camera without distortion: ``K`` the 3x3 intrinsic matrix [px]."""
         self._put(("calibration", topic, t, stamp, np.asarray(K, float), int(width), int(height), frame_id))
@@ -166,13 +190,16 @@ class FlightLogWriter:
 
     # --- the worker ---------------------------------------------------------------------------------------
 
-    def _put(self, item) -> None:
-        if self._error is not None:
-            raise RuntimeError(f"flight log {self.path}: {self._error}") from self._error
-        if self._closed:
+    def _put(self, item, reserved: bool = False) -> None:
+        if self._error is not None or self._closed:
+            if reserved:
+                self._images.release()
+            if self._error is not None:
+                raise RuntimeError(f"flight log {self.path}: {self._error}") from self._error
             raise RuntimeError(f"flight log {self.path} is closed")
         if item[0] == "image":
-            self._images.acquire()  # released when the worker has written it
+            if not reserved:
+                self._images.acquire()  # released when the worker has written it
             self._wake.set()
         self._pending.append(item)
         if len(self._pending) >= 256:

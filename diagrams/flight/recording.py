@@ -56,11 +56,13 @@ def open_log(
 ) -> FlightLogWriter:
     """A trial's writer, its attachments and ``run`` record written; ``run`` adds what the replay needs
     (the case, the seed, the periods)."""
-    writer = FlightLogWriter(path, colour_format=colour_format)
+    station = getattr(scenario, "station", None)
+    wall_clock = station is not None and station.on_hardware
+    # on the wall clock a frame the encoder cannot take now is dropped: the set-points must not wait
+    writer = FlightLogWriter(path, colour_format=colour_format, wait_for_images=not wall_clock)
     writer.attach("scenario.yaml", "application/yaml", yaml_dump_typed(scenario))
     writer.attach("robot.yaml", "application/yaml", yaml_dump_typed(scenario.robot))
     model = getattr(scenario, "model_path", None)
-    station = getattr(scenario, "station", None)
     writer.metadata(
         flight_log.RUN,
         {
