@@ -46,7 +46,9 @@ def session(scenario, out: Path):
     station = getattr(scenario, "station", None)
     if station is None or not station.on_hardware:
         return contextlib.nullcontext()
-    return hardware_session(station.link_port, station.camera, out, station.emulator)
+    camera = scenario.camera
+    mode = (camera.width, camera.height, int(round(camera.fps)))
+    return hardware_session(station.link_port, station.camera, out, station.emulator, mode)
 
 
 def run_batch(
@@ -85,6 +87,8 @@ def _run(
     status, prepared = "failed", None
     try:
         with session(scenario, out) as hardware:
+            if hardware is not None and (intrinsics := hardware.adopt_intrinsics(scenario.camera)):
+                payload["camera_intrinsics"] = intrinsics  # the camera's own, not the scenario's
             prepared = experiment.prepare(scenario, hardware, progress)
             payload.update(experiment.payload_extra(scenario, prepared))
             if hardware is not None:  # one robot: the trials take turns

@@ -183,6 +183,10 @@ class LinkLostError(RuntimeError):
     """The Teensy link dropped, or the device latched a fault, during a run on the robot."""
 
 
+class CameraLostError(RuntimeError):
+    """The camera's stream stopped during a run on the robot."""
+
+
 def make_simulator(diagram, on_hardware: bool) -> Simulator:
     simulator = Simulator(diagram)
     if on_hardware:
@@ -194,11 +198,13 @@ def advance(
     simulator: Simulator, diagram, end: float, *, tag: str = "", progress=None, chunk=None, after_chunk=None
 ) -> None:
     """Runs to ``end`` [s]; with a station that exports ``hardware.link_ok``, in short steps that stop the
-    run (:class:`LinkLostError`) when the link or a fault drops. ``after_chunk(context)``, if given, runs
+    run (:class:`LinkLostError`) when the link or a fault drops, and (:class:`CameraLostError`) when
+    ``hardware.camera_ok`` does. ``after_chunk(context)``, if given, runs
     after every ``chunk`` [s] (what must change between steps, such as a constraint's activity) and ends the
     run early by returning True."""
     ctx = simulator.get_mutable_context()
     watch_link = diagram.HasOutputPort("hardware.link_ok")
+    watch_camera = diagram.HasOutputPort("hardware.camera_ok")
     chunk = chunk or (0.1 if watch_link else 0.5)
     while ctx.get_time() < end - 1e-9:
         try:
@@ -212,12 +218,14 @@ def advance(
             return
         if progress:
             progress(f"{tag}: {ctx.get_time():5.1f} / {end:.1f} s")
-        if (
-            watch_link
-            and ctx.get_time() > 0.5
-            and diagram.GetOutputPort("hardware.link_ok").Eval(ctx)[0] < 0.5
-        ):
-            raise LinkLostError("the Teensy link is lost or a fault is latched: run stopped")
+        if watch_link and ctx.get_time() > 0.5:
+            if diagram.GetOutputPort("hardware.link_ok").Eval(ctx)[0] < 0.5:
+                raise LinkLostError("the Teensy link is lost or a fault is latched: run stopped")
+            if watch_camera and diagram.GetOutputPort("hardware.camera_ok").Eval(ctx)[0] < 0.5:
+                raise CameraLostError(
+                    "the camera's stream stopped (no new frame for half a second: its cable, its USB port?): "
+                    "run stopped"
+                )
 
 
 def new_meshcat(record: bool, frame: tuple | None = None, port: int | None = None) -> Meshcat | None:

@@ -188,6 +188,7 @@ class LogCamera:
         self.has_depth = any(f.depth is not None for f in self._frames)
         calibration = log.messages(flight_log.CALIBRATION)
         self.K = np.array(calibration[0].K).reshape(3, 3) if calibration else None
+        self.size = (calibration[0].width, calibration[0].height) if calibration else None
         self._decoded = None
         self._status = "ok"
         # decoded once now, before the robot is enabled: the first also draws a simulated camera's noise
@@ -223,57 +224,3 @@ class LogCamera:
 
     def __exit__(self, *exc) -> None:
         self.stop()
-
-
-class RealSenseCamera(_GrabberThread):
-    """An Intel RealSense D435i (colour and aligned depth) through pyrealsense2 (the 'realsense' extra)."""
-
-    def __init__(self, *, width: int = 640, height: int = 480, fps: int = 30, serial: str | None = None):
-        super().__init__("realsense")
-        self._config = (width, height, fps, serial)
-        self._pipeline = None
-        self._align = None
-        self._depth_scale = 0.001
-
-    def start(self) -> "RealSenseCamera":
-        try:
-            import pyrealsense2 as rs
-        except ImportError as e:
-            raise CameraError(
-                "RealSense support needs pyrealsense2: pip install 'ckm-drake[realsense]'"
-            ) from e
-        width, height, fps, serial = self._config
-        config = rs.config()
-        if serial:
-            config.enable_device(serial)
-        config.enable_stream(rs.stream.color, width, height, rs.format.rgb8, fps)
-        config.enable_stream(rs.stream.depth, width, height, rs.format.z16, fps)
-        pipeline = rs.pipeline()
-        try:
-            profile = pipeline.start(config)
-        except RuntimeError as e:
-            raise CameraError(
-                f"cannot start the RealSense camera{f' {serial}' if serial else ''}: {e}"
-            ) from e
-        self._depth_scale = profile.get_device().first_depth_sensor().get_depth_scale()
-        self._align = rs.align(rs.stream.color)
-        self._pipeline = pipeline
-        self._start_thread()
-        return self
-
-    def _read(self):
-        try:
-            frames = self._align.process(self._pipeline.wait_for_frames(1000))
-        except RuntimeError:
-            return None
-        color, depth = frames.get_color_frame(), frames.get_depth_frame()
-        if not color or not depth:
-            return None
-        rgb = np.asanyarray(color.get_data()).copy()
-        z = np.asanyarray(depth.get_data()).astype(np.float32) * self._depth_scale
-        return rgb, z
-
-    def _close(self) -> None:
-        if self._pipeline is not None:
-            self._pipeline.stop()
-            self._pipeline = None

@@ -28,7 +28,8 @@ class CameraSource(LeafSystem):
     ``image_time`` [s] is the frame's grab time on the diagram's clock: the driver's monotonic stamp minus
     the monotonic time at which the diagram's clock read zero (taken at the first update, so run the
     diagram at real-time rate 1.0). ``status``: 1 while frames keep coming, 0 when none is new for
-    ``max_age`` [s] (a dropped stream: the diagram keeps running and the detectors see stale images).
+    ``max_age`` [s] (a dropped stream, or a video file that ended: the detectors see stale images); a
+    log played on the diagram's clock before its first frame or after its last is not.
     ``enabled``: while connected and 0, no new frame is taken (the driver streams on; the detectors rest).
     ``depth_image`` [m] (0: none), aligned with the colour, where the driver says ``has_depth``.
     A driver that says ``clocked`` (a recording, ``LogCamera``) is asked for ``frame_at(t)`` with the
@@ -61,13 +62,16 @@ class CameraSource(LeafSystem):
         if np.isnan(zero):
             zero = now - context.get_time()
             state.get_mutable_discrete_state(self._clock_zero).SetFromVector([zero])
-        if getattr(self._driver, "clocked", False):  # a recording that plays on the diagram's clock
+        clocked = getattr(self._driver, "clocked", False)
+        if clocked:  # a recording that plays on the diagram's clock
             now, zero = context.get_time(), 0.0
             frame = self._driver.frame_at(now)
         else:
             frame = self._driver.latest()
         last_seq = context.get_discrete_state(self._sequence).get_value()[0]
         fresh = frame is not None and now - frame.stamp <= self._max_age
+        if clocked:  # a log: its gaps (the logged camera resting) and its end are no dropped stream
+            fresh = self._driver.status in ("ok", "ended")
         take = not self._enabled.HasValue(context) or self._enabled.Eval(context)[0]
         if take and frame is not None and frame.sequence != last_seq:
             state.get_mutable_abstract_state(self._image).set_value(rgb_to_image(frame.rgb))

@@ -98,6 +98,25 @@ def test_png_encoder_round_trips_through_opencv(shape, dtype):
         encode(pixels.astype(np.float32))
 
 
+def test_on_the_wall_clock_a_frame_the_encoder_cannot_take_is_dropped_not_waited_for(tmp_path):
+    """A run on the robot must never wait on its log: with the encoder ``max_images`` behind, a frame is
+    dropped and counted (a simulated run waits instead, and keeps every frame)."""
+    rgb = np.random.default_rng(2).integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    depth = np.full((480, 640), 0.5, np.float32)
+    for wait in (False, True):
+        path = tmp_path / f"wait_{wait}.mcap"
+        with FlightLogWriter(path, max_images=2, wait_for_images=wait) as w:
+            w.metadata(flight_log.RUN, {"experiment": "plug"})
+            logged = [w.frame(k / 30, k / 30, rgb, depth, "C") for k in range(20)]
+        log = FlightLog(path)
+        assert log.count(flight_log.COLOUR) == log.count(flight_log.DEPTH) == sum(logged)
+        assert w.dropped_frames == logged.count(False)
+        if wait:
+            assert all(logged)
+        else:
+            assert logged[0] and not all(logged)  # noisy 640 x 480 frames, far faster than they encode
+
+
 def _camera_log(path, frames, stamps, *, noise=None, crc=None):
     """A log of these RGB frames taken at ``stamps``, logged a frame later, with a depth each; with ``noise``
     (a ColourNoise) the frames are logged before it, as a simulated camera's."""
@@ -364,8 +383,12 @@ def test_a_log_is_the_hardware_camera_for_a_dry_run(logged_unplug, tmp_path):
     r = ckm("plug", "--hardware", "--port", "emulator", "--camera", path, "--task", "unplug", "--trials", "1",
             "--out", tmp_path, "--json", timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr
-    trial = json.loads(r.stdout)["results"]["unplug"]["trials_run"][0]
+    payload = json.loads(r.stdout)
+    trial = payload["results"]["unplug"]["trials_run"][0]
     assert trial["success"] is False and trial["reason"] == "not measured on the robot"
+    # the camera's own intrinsics (the log's calibration) replace the scenario's
+    assert payload["camera_intrinsics"]["source"] == "log"
+    assert payload["camera_intrinsics"]["fx"] == FlightLog(path).messages(flight_log.CALIBRATION)[0].K[0]
     assert trial["phase_reached"] == "done"
     dry = FlightLog(tmp_path / "unplug_trial1.mcap")  # on by default on the hardware
     logged, starts = _phase_starts(FlightLog(path)), _phase_starts(dry)

@@ -48,6 +48,7 @@ def make_hardware_station(
     if cam.HasOutputPort("depth_image"):
         builder.ExportOutput(cam.GetOutputPort("depth_image"), "camera0.depth_image")
     builder.ExportOutput(source.GetOutputPort("link_ok"), "hardware.link_ok")
+    builder.ExportOutput(cam.GetOutputPort("status"), "hardware.camera_ok")
     builder.ExportOutput(source.GetOutputPort("faults"), "hardware.faults")
     diagram = builder.Build()
     diagram.set_name("station")

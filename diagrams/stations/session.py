@@ -10,8 +10,9 @@ import sys
 from pathlib import Path
 
 from diagrams.signals import stop_signals_deferred
-from hardware_interface.cameras import LogCamera, OpenCvCamera, RealSenseCamera
+from hardware_interface.cameras import LogCamera, OpenCvCamera
 from hardware_interface.protocol import Command
+from hardware_interface.realsense import RealSenseCamera
 from hardware_interface.teensy_link import TeensyLink
 
 
@@ -33,6 +34,41 @@ class Hardware:
 
     link: TeensyLink
     camera: object
+
+    def camera_intrinsics(self) -> dict | None:
+        """The camera's own intrinsics [px] (a RealSense's, read from the device, with its distortion; a
+        log's, from its calibration), or None (an OpenCV camera does not say). The principal point is in
+        OpenCV's convention, as the detectors' (``SimCameraConfig.intrinsics``)."""
+        intr = getattr(self.camera, "intrinsics", None)
+        if intr is not None:
+            return {
+                "source": "device", "width": intr.width, "height": intr.height, "fx": intr.fx,
+                "fy": intr.fy, "cx": intr.cx, "cy": intr.cy, "depth_scale_m": intr.depth_scale,
+                "distortion": {"model": intr.model, "coeffs": list(intr.coeffs)},
+            }  # fmt: skip
+        K = getattr(self.camera, "K", None)
+        if K is not None:
+            width, height = self.camera.size
+            return {"source": "log", "width": width, "height": height, "fx": float(K[0, 0]),
+                    "fy": float(K[1, 1]), "cx": float(K[0, 2]), "cy": float(K[1, 2])}  # fmt: skip
+        return None
+
+    def adopt_intrinsics(self, camera_config) -> dict | None:
+        """Sets the scenario's camera (a ``SimCameraConfig``) to the camera's own intrinsics, so that the
+        servo and the tracker use them; returns them (None: the scenario's stand). ValueError where the
+        camera's image size is not the scenario's."""
+        intr = self.camera_intrinsics()
+        if intr is None:
+            return None
+        if (intr["width"], intr["height"]) != (camera_config.width, camera_config.height):
+            raise ValueError(
+                f"camera.width x camera.height = {camera_config.width} x {camera_config.height}; the "
+                f"camera's frames are {intr['width']} x {intr['height']} ({intr['source']})"
+            )
+        camera_config.fx, camera_config.fy = intr["fx"], intr["fy"]
+        # the camera's principal point is OpenCV's (pixel (0, 0) centred at (0, 0)); the config's, Drake's
+        camera_config.cx, camera_config.cy = intr["cx"] + 0.5, intr["cy"] + 0.5
+        return intr
 
     @contextlib.contextmanager
     def armed(self):
@@ -60,9 +96,12 @@ def spawn_emulator(link_path: str, device: str) -> subprocess.Popen:
 
 
 @contextlib.contextmanager
-def hardware_session(port: str, camera: str, out_dir: str | Path, device: str = "python"):
+def hardware_session(
+    port: str, camera: str, out_dir: str | Path, device: str = "python", mode: tuple = (640, 480, 30)
+):
     """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log. With ``port`` 'emulator',
-    ``device`` says which emulator is spawned: 'python' or 'firmware' (the C++ core built for the PC)."""
+    ``device`` says which emulator is spawned: 'python' or 'firmware' (the C++ core built for the PC).
+    ``mode``: (width, height, fps) the RealSense streams at (the scenario's camera's)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _warm_up()
@@ -77,7 +116,8 @@ def hardware_session(port: str, camera: str, out_dir: str | Path, device: str = 
                 raise RuntimeError("the Teensy emulator did not start")
         link = TeensyLink(port, log_path=out / "teensy.log")
         if camera == "realsense":
-            cam = RealSenseCamera()
+            width, height, fps = mode
+            cam = RealSenseCamera(width=width, height=height, fps=fps)
         elif camera.endswith(".mcap"):
             cam = LogCamera(camera)
         else:

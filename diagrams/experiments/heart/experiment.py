@@ -222,8 +222,9 @@ def build(
                           {"annotation_features": sources["features"]})],
         )  # fmt: skip
     builder.ExportOutput(detector.GetOutputPort("features"), "features")
-    if station.HasOutputPort("hardware.link_ok"):
-        builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
+    for port in ("hardware.link_ok", "hardware.camera_ok"):
+        if station.HasOutputPort(port):
+            builder.ExportOutput(station.GetOutputPort(port), port)
     return builder.Build(), cam
 
 

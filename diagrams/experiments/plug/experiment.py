@@ -244,8 +244,9 @@ def build(
                 "annotation_detections": detector.GetOutputPort("detections"),
             })],
         )  # fmt: skip
-    if station.HasOutputPort("hardware.link_ok"):
-        builder.ExportOutput(station.GetOutputPort("hardware.link_ok"), "hardware.link_ok")
+    for port in ("hardware.link_ok", "hardware.camera_ok"):
+        if station.HasOutputPort(port):
+            builder.ExportOutput(station.GetOutputPort(port), port)
     return builder.Build(), scene
 
 
