@@ -356,6 +356,25 @@ def test_a_heart_run_logs_and_replays_to_the_very_commands(tmp_path):
     assert out["max_command_difference"] == 0.0 and out["first_divergence_time_s"] is None
 
 
+def test_a_replay_ended_by_sigterm_writes_what_it_replayed(logged_unplug, tmp_path):
+    path, _ = logged_unplug
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "diagrams.cli", "replay", str(path), "--out", str(tmp_path)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    replayed = tmp_path / "replay.mcap"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (replayed.is_file() and replayed.stat().st_size > 20_000):
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    out = json.loads((tmp_path / "replay.json").read_text())
+    assert out["status"] == "stopped" and out["commands_compared"] > 10
+    assert out["max_command_difference"] == 0.0  # as far as it got, the very commands
+
+
 def test_replay_with_a_changed_field_shows_where_the_runs_part(logged_unplug, tmp_path):
     path, _ = logged_unplug
     r = ckm("replay", path, "--out", tmp_path, "--json", "--scenario-text", "gain: 0.8")

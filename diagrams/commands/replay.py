@@ -41,6 +41,7 @@ def run(args) -> None:
     from diagrams.experiments import registry
     from diagrams.flight.recording import file_sha256
     from diagrams.flight.replay import compare, open_log
+    from diagrams.signals import stop_in
 
     log = open_log(args.log, replaying())
     exp = registry.get(log.run["experiment"])
@@ -50,7 +51,16 @@ def run(args) -> None:
     out = writable_dir("--out", args.out)
     with outputs.hold(out):
         outputs.set_aside(out, list(FILES))
-        replayed = exp.replay(log, scenario, out)
+        stopped = None
+        try:
+            replayed = exp.replay(log, scenario, out)
+        except Exception as e:  # noqa: BLE001 - a stop signal inside the run: what it replayed is written
+            if (stopped := stop_in(e)) is None:
+                raise
+        except KeyboardInterrupt as e:
+            stopped = stop_in(e) or e
+        if stopped is not None:
+            replayed = out / "replay.mcap"  # closed by the run's own clean-up, up to where it stopped
         comparison = compare(log, FlightLog(replayed))
         comparison.write_csv(out / "commands.csv")
         model = getattr(scenario, "model_path", None)
@@ -66,8 +76,11 @@ def run(args) -> None:
             "model_changed": model is not None and file_sha256(model) != log.run.get("model_sha256"),
             "replay_log": str(replayed),
             "commands_csv": str(out / "commands.csv"),
+            "status": "complete" if stopped is None else "stopped",
         }
         runner.write_json(Path(json_path) if json_path else out / "replay.json", payload)
+        if stopped is not None:
+            raise stopped
     parted = payload["first_divergence_time_s"]
     text = (
         f"replayed {payload['frames']} frames of {log.path}: "
