@@ -13,10 +13,21 @@ import os
 import signal
 import sys
 
-from diagrams.commands import campaign, config, demo, detector, experiment, kinematics, replay, show, teensy
+from diagrams.commands import (
+    calibrate,
+    campaign,
+    config,
+    demo,
+    detector,
+    experiment,
+    kinematics,
+    replay,
+    show,
+    teensy,
+)
 from diagrams.signals import Stopped, install_stop_handlers, stop_in
 
-COMMANDS = (kinematics, experiment, campaign, demo, config, show, teensy, detector, replay)
+COMMANDS = (kinematics, experiment, campaign, demo, config, show, teensy, detector, replay, calibrate)
 
 
 class _Parser(argparse.ArgumentParser):

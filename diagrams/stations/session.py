@@ -95,6 +95,17 @@ def spawn_emulator(link_path: str, device: str) -> subprocess.Popen:
     return subprocess.Popen(argv, stdout=subprocess.PIPE, text=True)
 
 
+def camera_driver(source: str, mode: tuple = (640, 480, 30)):
+    """The driver of a camera source (not yet started): 'realsense' (at ``mode``, (width, height, fps)),
+    a flight log (.mcap), or what OpenCV opens (a device index, a video file, a stream URL)."""
+    if source == "realsense":
+        width, height, fps = mode
+        return RealSenseCamera(width=width, height=height, fps=fps)
+    if source.endswith(".mcap"):
+        return LogCamera(source)
+    return OpenCvCamera(int(source) if source.isdigit() else source)
+
+
 @contextlib.contextmanager
 def hardware_session(
     port: str, camera: str, out_dir: str | Path, device: str = "python", mode: tuple = (640, 480, 30)
@@ -115,13 +126,7 @@ def hardware_session(
             if not port:
                 raise RuntimeError("the Teensy emulator did not start")
         link = TeensyLink(port, log_path=out / "teensy.log")
-        if camera == "realsense":
-            width, height, fps = mode
-            cam = RealSenseCamera(width=width, height=height, fps=fps)
-        elif camera.endswith(".mcap"):
-            cam = LogCamera(camera)
-        else:
-            cam = OpenCvCamera(int(camera) if camera.isdigit() else camera)
+        cam = camera_driver(camera, mode)
         cam.start()
         for command in (Command.CLEAR_FAULT, Command.HOME):
             link.command(command)  # each run enables the robot for itself (Hardware.armed)

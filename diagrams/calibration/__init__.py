@@ -1,0 +1,1 @@
+"""Calibration on the Drake side: views of a calibration board rendered by the simulator."""
