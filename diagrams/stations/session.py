@@ -112,7 +112,8 @@ def hardware_session(
 ):
     """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log. With ``port`` 'emulator',
     ``device`` says which emulator is spawned: 'python' or 'firmware' (the C++ core built for the PC).
-    ``mode``: (width, height, fps) the RealSense streams at (the scenario's camera's)."""
+    ``mode``: (width, height, fps) the RealSense streams at (the scenario's camera's). An empty ``camera``
+    opens none."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _warm_up()
@@ -120,14 +121,16 @@ def hardware_session(
     link = cam = None
     try:
         if port == "emulator":
-            link_path = str((out / "teensy-emulator").resolve())
+            # not resolve(): that follows the last run's link to its pty, which is gone
+            link_path = os.path.abspath(out / "teensy-emulator")
             emulator = spawn_emulator(link_path, device)
             port = emulator.stdout.readline().strip()
             if not port:
                 raise RuntimeError("the Teensy emulator did not start")
         link = TeensyLink(port, log_path=out / "teensy.log")
-        cam = camera_driver(camera, mode)
-        cam.start()
+        if camera:  # none for jogging
+            cam = camera_driver(camera, mode)
+            cam.start()
         for command in (Command.CLEAR_FAULT, Command.HOME):
             link.command(command)  # each run enables the robot for itself (Hardware.armed)
         yield Hardware(link, cam)
