@@ -86,6 +86,12 @@ class SliderParams:
         """Set-points [m] clipped to home +/- travel."""
         return np.clip(np.asarray(setpoints, float), self.lower, self.upper)
 
+    def step_towards(self, previous, target, max_step: float) -> np.ndarray:
+        """The set-points one update on from ``previous`` towards ``target`` [m]: within the travel, and
+        at most ``max_step`` [m] each."""
+        previous = np.asarray(previous, float)
+        return previous + np.clip(self.clamp(target) - previous, -max_step, max_step)
+
 
 @dataclasses.dataclass
 class ToolMount:

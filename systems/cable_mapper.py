@@ -57,8 +57,7 @@ class CableMapper(LeafSystem):
     def _update(self, context, state) -> None:
         target = self.ideal_setpoints(self._arc.Eval(context))
         previous = context.get_discrete_state(self._setpoints).get_value()
-        limited = self._sliders.clamp(target)
-        limited = previous + np.clip(limited - previous, -self._max_step, self._max_step)
+        limited = self._sliders.step_towards(previous, target, self._max_step)
         state.get_mutable_vector(self._setpoints).SetFromVector(limited)
         state.get_mutable_vector(self._clamped).SetFromVector(
             (np.abs(limited - target) > 1e-12).astype(float)

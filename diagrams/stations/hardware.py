@@ -41,14 +41,16 @@ def make_hardware_station(
     builder.ExportOutput(source.GetOutputPort("slider_status"), "robot.slider_status")
     builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
     builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
-    cam = builder.AddNamedSystem("camera0.source", CameraSource(camera, period=camera_period))
-    builder.ExportInput(cam.GetInputPort("enabled"), "camera0.enabled")
-    builder.ExportOutput(cam.GetOutputPort("rgb_image"), "camera0.rgb_image")
-    builder.ExportOutput(cam.GetOutputPort("image_time"), "camera0.image_time")
-    if cam.HasOutputPort("depth_image"):
-        builder.ExportOutput(cam.GetOutputPort("depth_image"), "camera0.depth_image")
+    cam = None
+    if camera is not None:  # none for jogging
+        cam = builder.AddNamedSystem("camera0.source", CameraSource(camera, period=camera_period))
+        builder.ExportInput(cam.GetInputPort("enabled"), "camera0.enabled")
+        builder.ExportOutput(cam.GetOutputPort("rgb_image"), "camera0.rgb_image")
+        builder.ExportOutput(cam.GetOutputPort("image_time"), "camera0.image_time")
+        if cam.HasOutputPort("depth_image"):
+            builder.ExportOutput(cam.GetOutputPort("depth_image"), "camera0.depth_image")
+        builder.ExportOutput(cam.GetOutputPort("status"), "hardware.camera_ok")
     builder.ExportOutput(source.GetOutputPort("link_ok"), "hardware.link_ok")
-    builder.ExportOutput(cam.GetOutputPort("status"), "hardware.camera_ok")
     builder.ExportOutput(source.GetOutputPort("faults"), "hardware.faults")
     diagram = builder.Build()
     diagram.set_name("station")
