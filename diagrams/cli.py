@@ -20,6 +20,8 @@ from diagrams.commands import (
     demo,
     detector,
     experiment,
+    hardware,
+    jog,
     kinematics,
     replay,
     show,
@@ -27,7 +29,20 @@ from diagrams.commands import (
 )
 from diagrams.signals import Stopped, install_stop_handlers, stop_in
 
-COMMANDS = (kinematics, experiment, campaign, demo, config, show, teensy, detector, replay, calibrate)
+COMMANDS = (
+    kinematics,
+    experiment,
+    campaign,
+    demo,
+    config,
+    show,
+    teensy,
+    detector,
+    replay,
+    calibrate,
+    jog,
+    hardware,
+)
 
 
 class _Parser(argparse.ArgumentParser):
