@@ -162,6 +162,8 @@ class LogCamera:
         self.path = path
         self.has_depth = False
         self.K = None
+        self.size: tuple[int, int] | None = None
+        """(width, height) of its calibration [px]."""
         self._frames: list = []
         self._stamps: list[float] = []
         self._decoded: Frame | None = None
@@ -189,12 +191,10 @@ class LogCamera:
         calibration = log.messages(flight_log.CALIBRATION)
         self.K = np.array(calibration[0].K).reshape(3, 3) if calibration else None
         self.size = (calibration[0].width, calibration[0].height) if calibration else None
-        self._decoded = None
         self._status = "ok"
         # decoded once now, before the robot is enabled: the first also draws a simulated camera's noise
         # bank (a few tenths of a second, longer than the Teensy's watchdog lets the diagram stall)
         self.frame_at(self._stamps[0])
-        self._decoded = None
         return self
 
     def frame_at(self, t: float) -> Frame | None:

@@ -146,13 +146,14 @@ class FlightRecorder(LeafSystem):
         seen = self._rgb.Eval(context)
         frame = {"image_time": stamp, "colour": seen.width() > 0}
         if seen.width() > 0:
-            logged = self._rendered.Eval(context) if cam.rendered else seen
+            seen_rgb = image_to_rgb(seen)
+            logged = image_to_rgb(self._rendered.Eval(context)) if cam.rendered else seen_rgb
             depth = self._depth.Eval(context) if cam.depth else None
             depth = depth.data[:, :, 0] if depth is not None and depth.width() > 0 else None
-            if not w.frame(t, stamp, image_to_rgb(logged), depth, cam.frame_id):
+            if not w.frame(t, stamp, logged, depth, cam.frame_id):
                 w.json(flight_log.DROPPED, t, {"image_time": stamp, "dropped": w.dropped_frames})
                 return  # the encoder is behind, on the wall clock: this frame is not in the log
-            frame["crc32"] = zlib.crc32(np.ascontiguousarray(image_to_rgb(seen)))
+            frame["crc32"] = zlib.crc32(np.ascontiguousarray(seen_rgb))
         w.calibration(flight_log.CALIBRATION, t, stamp, cam.K, cam.width, cam.height, cam.frame_id)
         w.json(flight_log.FRAME, t, frame)
 

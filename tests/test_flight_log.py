@@ -45,8 +45,7 @@ def test_round_trip_is_exact_and_uses_foxglove_schemas(tmp_path):
         w.attach("scenario.yaml", "application/yaml", "gain: 1.5\n")
         w.metadata(flight_log.RUN, {"experiment": "plug", "seed": 7, "case": {"task": "unplug"}})
         w.json("/x", 1 / 3, {"v": values, "nan": math.nan, "inf": math.inf, "ninf": -math.inf, "ok": True})
-        w.colour(flight_log.COLOUR, 0.1, 0.0666, rgb, "C")
-        w.depth(flight_log.DEPTH, 0.1, 0.0666, depth, "C")
+        assert w.frame(0.1, 0.0666, rgb, depth, "C")
         w.calibration(
             flight_log.CALIBRATION, 0.1, 0.0666, [[300, 0, 31.5], [0, 301, 23.5], [0, 0, 1]], 64, 48, "C"
         )
@@ -128,8 +127,7 @@ def _camera_log(path, frames, stamps, *, noise=None, crc=None):
             )
         for k, (rgb, stamp) in enumerate(zip(frames, stamps, strict=True)):
             t = stamp + 1 / 30
-            w.colour(flight_log.COLOUR, t, stamp, rgb, "C")
-            w.depth(flight_log.DEPTH, t, stamp, np.full(rgb.shape[:2], 0.25 + 0.001 * k), "C")
+            assert w.frame(t, stamp, rgb, np.full(rgb.shape[:2], 0.25 + 0.001 * k), "C")
             seen = noise.apply(rgb, stamp) if noise is not None else rgb
             w.json(
                 flight_log.FRAME, t, {"image_time": stamp, "colour": True, "crc32": crc or zlib.crc32(seen)}
@@ -208,7 +206,7 @@ KILLED_WRITER = textwrap.dedent(
     while True:
         w.json("/wall", k * 0.01, {"wall": time.time()})
         if k % 3 == 0:
-            w.colour("/camera0/color", k * 0.01, k * 0.01, rgb, "C")
+            w.frame(k * 0.01, k * 0.01, rgb, None, "C")
         k += 1
         time.sleep(0.01)
     """

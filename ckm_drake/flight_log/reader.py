@@ -192,7 +192,3 @@ def decode_image(message) -> np.ndarray:
     if pixels is None:
         raise LogError(f"an image at {message.timestamp.seconds} s does not decode")
     return cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB) if pixels.ndim == 3 else pixels
-
-
-def stamp_seconds(message) -> float:
-    return message.timestamp.seconds + message.timestamp.nanos * 1e-9

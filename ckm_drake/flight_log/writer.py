@@ -129,16 +129,6 @@ class FlightLogWriter:
         payload = {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in payload.items()}
         self._put(("json", topic, t, payload))
 
-    def colour(self, topic: str, t: float, stamp: float, rgb: np.ndarray, frame_id: str) -> None:
-        """An (H, W, 3) uint8 RGB image taken at ``stamp`` [s], logged at ``t``; copied now."""
-        self._put(
-            ("image", topic, t, stamp, np.array(rgb[:, :, :3], np.uint8), frame_id, self._colour_format)
-        )
-
-    def depth(self, topic: str, t: float, stamp: float, depth_m: np.ndarray, frame_id: str) -> None:
-        """A depth image [m] as 16-bit millimetres (0: no depth), always PNG: lossless."""
-        self._put(("image", topic, t, stamp, np.array(depth_m, np.float32), frame_id, "png"))
-
     def frame(self, t: float, stamp: float, rgb: np.ndarray, depth_m, frame_id: str) -> bool:
         """One camera frame taken at ``stamp`` [s]: its colour (and depth [m], or None) on their topics
         (``flight_log.COLOUR``, ``flight_log.DEPTH``). Returns False where it was dropped, not logged."""

@@ -68,7 +68,7 @@ def open_log(
         {
             "experiment": experiment,
             "backend": station.backend if station is not None else "simulated",
-            "clock": "wall" if station is not None and station.on_hardware else "simulated",
+            "clock": "wall" if wall_clock else "simulated",
             "version": code_version(),
             "command": shlex.join(sys.argv),
             "model_sha256": file_sha256(model) if model is not None and Path(model).is_file() else "",
