@@ -57,21 +57,19 @@ class CameraSource(LeafSystem):
             self.DeclareStateOutputPort("depth_image", self._depth)
 
     def _update(self, context, state) -> None:
-        now = time.monotonic()
-        zero = context.get_discrete_state(self._clock_zero).get_value()[0]
-        if np.isnan(zero):
-            zero = now - context.get_time()
-            state.get_mutable_discrete_state(self._clock_zero).SetFromVector([zero])
-        clocked = getattr(self._driver, "clocked", False)
-        if clocked:  # a recording that plays on the diagram's clock
-            now, zero = context.get_time(), 0.0
-            frame = self._driver.frame_at(now)
+        if getattr(self._driver, "clocked", False):  # a log, played on the diagram's clock
+            zero = 0.0
+            frame = self._driver.frame_at(context.get_time())
+            fresh = self._driver.status in ("ok", "ended")  # its gaps and its end are no dropped stream
         else:
+            now = time.monotonic()
+            zero = context.get_discrete_state(self._clock_zero).get_value()[0]
+            if np.isnan(zero):
+                zero = now - context.get_time()
+                state.get_mutable_discrete_state(self._clock_zero).SetFromVector([zero])
             frame = self._driver.latest()
+            fresh = frame is not None and now - frame.stamp <= self._max_age
         last_seq = context.get_discrete_state(self._sequence).get_value()[0]
-        fresh = frame is not None and now - frame.stamp <= self._max_age
-        if clocked:  # a log: its gaps (the logged camera resting) and its end are no dropped stream
-            fresh = self._driver.status in ("ok", "ended")
         take = not self._enabled.HasValue(context) or self._enabled.Eval(context)[0]
         if take and frame is not None and frame.sequence != last_seq:
             state.get_mutable_abstract_state(self._image).set_value(rgb_to_image(frame.rgb))
