@@ -64,6 +64,12 @@ def check_station(s) -> None:
         check_camera_source(s.camera, "--camera")
 
 
+def check_teensy_port(port: str, option: str = "--port") -> None:
+    """A serial device this user may open, or 'emulator' (a dry run spawns one)."""
+    if port != "emulator":
+        check_serial_port(port, option)
+
+
 def check_serial_port(port: str, option: str) -> None:
     """An existing tty this user may open (opened and closed at once, without becoming its controller)."""
     if not port:

@@ -117,6 +117,16 @@ def add_scenario(parser: argparse.ArgumentParser, defaults_text: str) -> None:
     parser.add_argument("--scenario-text", dest="scenario_text", help="YAML overriding scenario fields")
 
 
+def add_teensy(parser: argparse.ArgumentParser) -> None:
+    """``--port PATH|emulator`` and ``--device``, for a command that opens the Teensy itself (check it
+    with ``checks.check_teensy_port``)."""
+    parser.add_argument("--port", required=True, help="the Teensy's serial port, or 'emulator' for a dry run")
+    parser.add_argument(
+        "--device", choices=["python", "firmware"], default="python",
+        help="with --port emulator: the Python emulator or the firmware's PC build",
+    )  # fmt: skip
+
+
 def add_station(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--hardware",

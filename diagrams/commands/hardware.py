@@ -3,9 +3,9 @@
 import dataclasses
 import sys
 
-from diagrams.checks import check_camera_source, check_serial_port, writable_dir
+from diagrams.checks import check_camera_source, check_teensy_port, writable_dir
 from diagrams.commands.common import emit, robot_or_default
-from diagrams.options import add_json, add_robot, finite_number
+from diagrams.options import add_json, add_robot, add_teensy, finite_number
 
 HELP = "check a newly wired robot: the link, the faults, the camera, and with --move each slider"
 
@@ -15,8 +15,7 @@ def check(args) -> None:
     from diagrams.stations.session import hardware_session
 
     robot = robot_or_default(args)
-    if args.port != "emulator":
-        check_serial_port(args.port, "--port")
+    check_teensy_port(args.port)
     if args.camera is not None:
         check_camera_source(args.camera, "--camera")
         if args.camera.endswith(".mcap"):
@@ -44,9 +43,7 @@ def register(sub) -> None:
     p = sub.add_parser("hardware", help="the robot's hardware", description="the robot's hardware")
     kinds = p.add_subparsers(dest="what", required=True, metavar="check")
     c = kinds.add_parser("check", help=HELP, description=HELP)
-    c.add_argument("--port", required=True, help="the Teensy's serial port, or 'emulator' for a dry run")
-    c.add_argument("--device", choices=["python", "firmware"], default="python",
-                   help="with --port emulator: the Python emulator or the firmware's PC build")  # fmt: skip
+    add_teensy(c)
     c.add_argument("--camera", help="a camera to check too: a device index, a stream URL or 'realsense'")
     c.add_argument("--fps", type=finite_number(1.0, 240.0, "fps"), default=30.0, help="its rate (30)")
     c.add_argument("--move", action="store_true", help="also step each slider 1 mm out and back")

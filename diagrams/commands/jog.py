@@ -1,10 +1,10 @@
 """``ckm jog``: move the robot by hand with Meshcat sliders, through the experiments' limits
 (``diagrams/jog.py``)."""
 
-from diagrams.checks import check_serial_port, writable_dir
+from diagrams.checks import check_teensy_port, writable_dir
 from diagrams.commands.common import emit, robot_or_default
 from diagrams.commands.show import check_free_port
-from diagrams.options import add_json, add_robot, finite_number, integer
+from diagrams.options import add_json, add_robot, add_teensy, finite_number, integer
 
 HELP = "move the robot by hand: Meshcat sliders for each module's bending or each slider"
 
@@ -15,8 +15,7 @@ def run(args) -> None:
     from diagrams.stations.session import hardware_session
 
     robot = robot_or_default(args)
-    if args.port != "emulator":
-        check_serial_port(args.port, "--port")
+    check_teensy_port(args.port)
     if args.meshcat_port is not None:
         check_free_port(args.meshcat_port)
     out = writable_dir("--out", args.out)
@@ -33,9 +32,7 @@ def run(args) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("jog", help=HELP, description=HELP)
-    p.add_argument("--port", required=True, help="the Teensy's serial port, or 'emulator' for a dry run")
-    p.add_argument("--device", choices=["python", "firmware"], default="python",
-                   help="with --port emulator: the Python emulator or the firmware's PC build")  # fmt: skip
+    add_teensy(p)
     p.add_argument("--by", choices=["bending", "slider"], default="bending", help="what the sliders set")
     p.add_argument("--duration", type=finite_number(0.0, 86400.0, "s", open_lo=True),
                    help="end after this many seconds (default: Ctrl-C)")  # fmt: skip
