@@ -17,24 +17,13 @@ from ckm_drake.kinematics import bending_to_arc_config
 from ckm_drake.params import RobotParams
 from ckm_drake.plant import PlantParams
 from diagrams import runner
+from diagrams.show import add_sliders
 from diagrams.stations.hardware import make_hardware_station
 from diagrams.stations.sim import make_sim_station
 from systems.slider_limiter import SliderLimiter
 
 PERIOD = 0.01
 """The set-point stream's period [s], as the experiments'."""
-
-
-def slider_names(robot: RobotParams, by: str) -> list[tuple[str, float, float, float]]:
-    """(name, lowest, highest, start) of each Meshcat slider."""
-    if by == "bending":
-        kmax = np.radians(robot.limits.max_bending_deg) / np.array(robot.lengths)
-        return [(f"CKM{i + 1} kappa_{a} [1/m]", -k, k, 0.0) for i, k in enumerate(kmax) for a in "xy"]
-    s = robot.sliders
-    return [
-        (f"slider {k + 1} [m]", lo, hi, home)
-        for k, (lo, hi, home) in enumerate(zip(s.lower, s.upper, s.home, strict=True))
-    ]
 
 
 def build_jog(robot: RobotParams, link, by: str, meshcat, *, max_rate: float = 0.02):
@@ -69,16 +58,14 @@ def build_jog(robot: RobotParams, link, by: str, meshcat, *, max_rate: float = 0
 def run_jog(robot: RobotParams, hardware, by: str, meshcat, duration: float | None = None) -> dict:
     """Jogs until ``duration`` [s] of the wall clock (default: until Ctrl-C or a signal); returns where the
     robot was left."""
-    sliders = slider_names(robot, by)
-    for name, lo, hi, start in sliders:
-        meshcat.AddSlider(name, lo, hi, 1e-4, start)
+    sliders = add_sliders(meshcat, robot, by)
     diagram = build_jog(robot, hardware.link, by, meshcat)
     simulator = runner.make_simulator(diagram, on_hardware=True)
     context = simulator.get_mutable_context()
     command = diagram.GetInputPort("command")
 
     def values() -> np.ndarray:
-        v = np.array([meshcat.GetSliderValue(name) for name, *_ in sliders])
+        v = np.array([meshcat.GetSliderValue(name) for name in sliders])
         return bending_to_arc_config(robot, v) if by == "bending" else v
 
     command.FixValue(context, values())
@@ -93,5 +80,5 @@ def run_jog(robot: RobotParams, hardware, by: str, meshcat, duration: float | No
         "seconds": time.monotonic() - wall,
         "slider_status_m": diagram.GetOutputPort("slider_status").Eval(context).tolist(),
         "tip_estimate_m": diagram.GetOutputPort("X_WT").Eval(context).translation().tolist(),
-        "commanded": [float(meshcat.GetSliderValue(name)) for name, *_ in sliders],
+        "commanded": [float(meshcat.GetSliderValue(name)) for name in sliders],
     }

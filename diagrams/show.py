@@ -14,6 +14,24 @@ from diagrams.runner import new_meshcat
 from diagrams.stations.sim import add_sim_station
 
 
+def add_sliders(meshcat, robot: RobotParams, by: str) -> list[str]:
+    """Adds Meshcat sliders for each module's bending (``by='bending'``, about 0, within the bending limit
+    [1/m]) or for each of the nine sliders (``'slider'``, from home, within the travel [m]); returns their
+    names, in the order of the robot's bending coordinates or sliders."""
+    if by == "bending":
+        kmax = np.radians(robot.limits.max_bending_deg) / np.array(robot.lengths)
+        specs = [(f"CKM{i + 1} kappa_{a} [1/m]", -k, k, 0.01, 0.0) for i, k in enumerate(kmax) for a in "xy"]
+    else:
+        s = robot.sliders
+        specs = [
+            (f"slider {k + 1} [m]", lo, hi, 1e-4, home)
+            for k, (lo, hi, home) in enumerate(zip(s.lower, s.upper, s.home, strict=True))
+        ]
+    for name, lo, hi, step, start in specs:
+        meshcat.AddSlider(name, lo, hi, step, start)
+    return [name for name, *_ in specs]
+
+
 def run_show(
     robot: RobotParams, mode: str, duration: float | None, record: str | None, port: int | None = None
 ) -> dict:
@@ -25,18 +43,8 @@ def run_show(
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    if mode == "kinematic":
-        names = [f"CKM{i + 1} kappa_{a} [1/m]" for i in range(robot.num_modules) for a in "xy"]
-        kmax = np.radians(robot.limits.max_bending_deg) / np.array(robot.lengths)
-        for name, k in zip(names, np.repeat(kmax, 2), strict=True):
-            meshcat.AddSlider(name, -k, k, 0.01, 0.0)
-        command = diagram.GetInputPort("robot.bending_command")
-    else:
-        sliders = robot.sliders
-        names = [f"slider {k + 1} [m]" for k in range(9)]
-        for name, lo, hi, home in zip(names, sliders.lower, sliders.upper, sliders.home, strict=True):
-            meshcat.AddSlider(name, lo, hi, 1e-4, home)
-        command = diagram.GetInputPort("robot.slider_command")
+    names = add_sliders(meshcat, robot, "bending" if mode == "kinematic" else "slider")
+    command = diagram.GetInputPort("robot.bending_command" if mode == "kinematic" else "robot.slider_command")
     command.FixValue(context, np.array([meshcat.GetSliderValue(n) for n in names]))
     if record:
         meshcat.StartRecording()
