@@ -64,9 +64,10 @@ class Board:
             inner = np.where((rows + cols) % 2 == 0, 0, 255).astype(np.uint8)
         return cv2.copyMakeBorder(inner, margin, margin, margin, margin, cv2.BORDER_CONSTANT, value=255)
 
-    def detect(self, grey: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def detect(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """(image points (N, 2) [px], object points (N, 3) [m] on the board's plane z = 0) of the corners
-        found, or None."""
+        found in ``image`` (grey, or RGB), or None."""
+        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
         if self.kind == "charuco":
             corners, ids, _, _ = cv2.aruco.CharucoDetector(self.charuco()).detectBoard(grey)
             if ids is None or len(ids) < 6:
@@ -109,14 +110,13 @@ def calibrate(views, board: Board, *, min_views: int = 10, min_corners: int = 8)
     :class:`CalibrationError` where too few views show the board, or the views are all alike."""
     size, image_points, object_points, report = None, [], [], []
     for name, image in views:
-        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
         if size is None:
-            size = grey.shape[::-1]
-        elif grey.shape[::-1] != size:
+            size = image.shape[1::-1]
+        elif image.shape[1::-1] != size:
             raise CalibrationError(
-                f"view {name}: {grey.shape[1]} x {grey.shape[0]} px; the first was {size[0]} x {size[1]} px"
+                f"view {name}: {image.shape[1]} x {image.shape[0]} px; the first was {size[0]} x {size[1]} px"
             )
-        found = board.detect(grey)
+        found = board.detect(image)
         if found is None or len(found[0]) < min_corners:
             report.append({"name": name, "corners": 0 if found is None else len(found[0]), "used": False})
             continue

@@ -56,7 +56,7 @@ def _capture(source: str, board, views: int, every: float, duration: float):
                 time.sleep(0.02)
                 continue
             sequence = frame.sequence
-            if board.detect(frame.rgb if frame.rgb.ndim == 2 else frame.rgb.mean(axis=2).astype("uint8")):
+            if board.detect(frame.rgb):
                 taken.append((f"frame{frame.sequence}", frame.rgb))
                 last = now
                 print(f"\rview {len(taken)}/{views}", end="", file=sys.stderr, flush=True)
