@@ -107,7 +107,7 @@ def test_the_board_to_print_is_the_one_it_finds(tmp_path):
     assert found is not None and len(found[0]) == 8 * 5  # every inner corner
 
 
-@pytest.mark.parametrize("kind", ["few", "alike", "no_folder", "bad_size"])
+@pytest.mark.parametrize("kind", ["few", "alike", "no_folder", "bad_size", "marker_past_square"])
 def test_bad_views_are_refused_in_one_line(kind, tmp_path):
     board = Board()
     if kind == "few":
@@ -123,11 +123,13 @@ def test_bad_views_are_refused_in_one_line(kind, tmp_path):
         cv2.imwrite(str(folder / f"{name}.png"), image)
     args = {"few": ["--images", folder], "alike": ["--images", folder],
             "no_folder": ["--images", tmp_path / "none"],
-            "bad_size": ["--images", folder, "--board-size", "9by6"]}[kind]  # fmt: skip
+            "bad_size": ["--images", folder, "--board-size", "9by6"],
+            "marker_past_square": ["--images", folder, "--square", "0.02"]}[kind]  # fmt: skip
     r = ckm("calibrate", "camera", *args, "--out", tmp_path / "camera.yaml")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     word = {"few": "found in 5 of 5 views; at least 10 needed", "alike": "attitudes differ by",
-            "no_folder": "no such folder", "bad_size": "--board-size 9by6"}[kind]  # fmt: skip
+            "no_folder": "no such folder", "bad_size": "--board-size 9by6",
+            "marker_past_square": "--marker: board marker 0.022 m"}[kind]  # fmt: skip
     assert word in r.stderr and not (tmp_path / "camera.yaml").exists()
 
 

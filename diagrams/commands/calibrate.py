@@ -24,8 +24,11 @@ def board_from(args):
         ) from None
     try:
         return Board(args.board, columns, rows, args.square, args.marker, args.dictionary)
-    except ValueError as e:
-        raise ValueError(f"--board: {e}") from None
+    except ValueError as e:  # named by the option that set the field
+        fields = (("squares", "--board-size"), ("marker", "--marker"), ("square", "--square"),
+                  ("dictionary", "--dictionary"))  # fmt: skip
+        option = next((o for word, o in fields if word in str(e)), "--board")
+        raise ValueError(f"{option}: {e}") from None
 
 
 def _images(folder: Path):
