@@ -25,7 +25,7 @@ from hardware_interface.teensy_link import TeensyLink
 
 def measure(link_path: str, seconds: float, commands: int) -> dict:
     with TeensyLink(link_path) as link:
-        link.command(Command.HOME)
+        link.command(Command.ZERO)
         rtts = []
         for _ in range(commands):
             t = time.perf_counter()

@@ -48,7 +48,8 @@ def session(scenario, out: Path):
         return contextlib.nullcontext()
     camera = scenario.camera
     mode = (camera.width, camera.height, int(round(camera.fps)))
-    return hardware_session(station.link_port, station.camera, out, station.emulator, mode)
+    homing = "parked" if station.parked else "switches"
+    return hardware_session(station.link_port, station.camera, out, station.emulator, mode, homing)
 
 
 def run_batch(

@@ -104,9 +104,12 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("CKM_TRACEBACK"):
             raise
         from ckm_drake.arc import UnreachableError
+        from hardware_interface.teensy_link import LinkError
 
         if isinstance(e, ValueError | UnreachableError):
             return _fail(argv, command, str(e))
+        if isinstance(e, LinkError):  # the robot's link or firmware, not this program: no traceback hint
+            return _fail(argv, command, str(e), 1, "failed")
         if isinstance(e, OSError):
             return _fail(argv, command, f"{e.strerror or e}{': ' + str(e.filename) if e.filename else ''}", 1)
         return _fail(argv, command, f"{type(e).__name__}: {e} (CKM_TRACEBACK=1 shows where)", 1, "failed")

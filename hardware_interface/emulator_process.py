@@ -44,10 +44,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--link", required=True)
     parser.add_argument("--parent-pid", dest="parent_pid", type=int)
+    parser.add_argument("--tables-at", dest="tables_at", help="9 comma-separated metres (EmulatorConfig)")
+    parser.add_argument("--dead-switch", dest="dead_switch", type=int, default=0)
     args = parser.parse_args()
+    tables = tuple(float(v) for v in args.tables_at.split(",")) if args.tables_at else (0.0,) * 9
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     with contextlib.suppress(KeyboardInterrupt):
-        serve(args.link, EmulatorConfig(), parent_pid=args.parent_pid)
+        config = EmulatorConfig(tables_at=tables, dead_switch=args.dead_switch)
+        serve(args.link, config, parent_pid=args.parent_pid)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ import dataclasses
 import enum
 import struct
 
-VERSION = 1
+VERSION = 2
 NUM_SLIDERS = 9
 
 
@@ -32,6 +32,7 @@ class Command(enum.IntEnum):
     HOME = 3
     ESTOP = 4
     CLEAR_FAULT = 5
+    ZERO = 6  # the tables stand at home (parked): zero them where they stand
 
 
 class Fault(enum.IntFlag):
@@ -41,12 +42,14 @@ class Fault(enum.IntFlag):
     OUT_OF_TRAVEL = 4  # a set-point outside travel was refused
     TOO_FAST = 8  # a set-point farther than max_jump from the slider was refused (a jump)
     NOT_HOMED = 16
+    HOME_FAILED = 32  # a switch did not close (or open) within its distance while homing: latched
 
 
 class NakReason(enum.IntEnum):
     UNKNOWN_COMMAND = 1
     FAULT_LATCHED = 2  # e.g. ENABLE while a fault is latched
     NOT_HOMED = 3
+    BUSY = 4  # HOME or ZERO while enabled (or ZERO while homing)
 
 
 def crc16(data: bytes) -> int:
@@ -126,38 +129,44 @@ class Status:
     applied_sequence: int  # sequence of the last set-point applied
     received_frames: int
     bad_frames: int
+    homing: bool = False
+    end_stops: int = 0  # bit i: slider i's end-stop switch is closed
+    home_failed: int = 0  # bit i: slider i's switch failed the last homing
 
     def pack(self) -> bytes:
-        flags = int(self.enabled) | int(self.homed) << 1 | int(self.valve_open) << 2
+        flags = int(self.enabled) | int(self.homed) << 1 | int(self.valve_open) << 2 | int(self.homing) << 3
         return struct.pack(
-            f"<{NUM_SLIDERS}fHBHII",
+            _STATUS,
             *self.positions,
             self.faults,
             flags,
             self.applied_sequence,
             self.received_frames,
             self.bad_frames,
+            self.end_stops,
+            self.home_failed,
         )
 
     @classmethod
     def unpack(cls, payload: bytes) -> "Status":
-        v = struct.unpack(f"<{NUM_SLIDERS}fHBHII", payload)
-        flags = v[NUM_SLIDERS + 1]
+        v = struct.unpack(_STATUS, payload)
+        faults, flags, applied, received, bad, end_stops, home_failed = v[NUM_SLIDERS:]
         return cls(
-            tuple(v[:NUM_SLIDERS]),
-            v[NUM_SLIDERS],
-            bool(flags & 1),
-            bool(flags & 2),
-            bool(flags & 4),
-            v[NUM_SLIDERS + 2],
-            v[NUM_SLIDERS + 3],
-            v[NUM_SLIDERS + 4],
-        )
+            tuple(v[:NUM_SLIDERS]), faults, bool(flags & 1), bool(flags & 2), bool(flags & 4), applied,
+            received, bad, bool(flags & 8), end_stops, home_failed,
+        )  # fmt: skip
+
+    def sliders(self, mask: int) -> list[int]:
+        """The sliders (1-9) whose bits are set in ``mask`` (``end_stops``, ``home_failed``)."""
+        return [i + 1 for i in range(NUM_SLIDERS) if mask >> i & 1]
+
+
+_STATUS = f"<{NUM_SLIDERS}fHBHIIHH"
 
 
 PAYLOAD_SIZES = {
     MsgType.SETPOINT: struct.calcsize(f"<{NUM_SLIDERS}fB"),
-    MsgType.STATUS: struct.calcsize(f"<{NUM_SLIDERS}fHBHII"),
+    MsgType.STATUS: struct.calcsize(_STATUS),
     MsgType.COMMAND: 1,  # command id
     MsgType.ACK: 3,  # acknowledged sequence (u16), command id
     MsgType.NAK: 4,  # refused sequence (u16), command id, reason

@@ -5,7 +5,8 @@ acceleration inside their travel, the air valve with a switching delay, stateful
 and de-duplication by sequence number, a watchdog that stops every slider when no valid frame has come for
 250 ms (the fault stays latched until CLEAR_FAULT), and status frames streamed at 100 Hz with their own
 sequence numbers. Set-points outside travel or more than ``max_jump`` from where a slider is are refused
-and flagged.
+and flagged. HOME drives each table to its end-stop switch and back to its zero, as the firmware does
+(``firmware/core/device.cpp``); ``PtyEmulator`` simulates the tables and their switches.
 
 Faults can be injected to test the PC side: dropped or corrupted frames, delayed replies, a stalled
 device (stops reading) and an unplug (the pty closes; a new one appears behind the same link path).
@@ -13,6 +14,7 @@ device (stops reading) and an unplug (the pty closes; a new one appears behind t
 
 import contextlib
 import dataclasses
+import enum
 import os
 import random
 import select
@@ -52,6 +54,21 @@ class EmulatorConfig:
     watchdog: float = 0.25
     """No valid frame for this long stops the sliders and latches the WATCHDOG fault [s]."""
     status_period: float = 0.01
+    home_fast_speed: float = 0.025
+    """Homing: the first approach to the switch [m/s]."""
+    home_slow_speed: float = 0.004
+    """Homing: the second, precise approach [m/s]."""
+    home_release: float = 0.001
+    """Homing: the back-off between the two approaches [m]."""
+    home_offset: float = 0.032
+    """Homing: from the switch's closing point to home [m]."""
+    home_margin: float = 0.005
+    """Homing: a switch that has not closed after the whole travel (``travel + home_offset``) plus this is
+    a latched HOME_FAILED [m]."""
+    tables_at: tuple = (0.0,) * NUM_SLIDERS
+    """The simulated tables' positions when the device powers up [m from home] (``PtyEmulator``)."""
+    dead_switch: int = 0
+    """A simulated switch (1-9) that never closes; 0: none."""
     tick: float = 0.002
     drop_probability: float = 0.0
     """Probability that an incoming frame is ignored."""
@@ -72,6 +89,15 @@ class TeensyDevice:
         self.positions = [0.0] * NUM_SLIDERS
         self.velocities = [0.0] * NUM_SLIDERS
         self.targets = [0.0] * NUM_SLIDERS
+        self.origin = [0.0] * NUM_SLIDERS
+        """Where each slider's zero lies in the frame the device powered up in [m] (``Device::origin``)."""
+        self._speed_limit = [self.config.max_velocity] * NUM_SLIDERS
+        self._phase = [_Phase.IDLE] * NUM_SLIDERS
+        self._settled = [False] * NUM_SLIDERS
+        self.end_stops = 0
+        """Bit i: slider i's switch is closed; set before each ``step`` by whoever reads the switches."""
+        self.home_failed = 0
+        self.homing = False
         self.enabled = False
         self.homed = False
         self.faults = Fault.NONE
@@ -121,9 +147,17 @@ class TeensyDevice:
             self.enabled = False
             self._stop()
         elif cmd is Command.HOME:
-            self.positions = [0.0] * NUM_SLIDERS
-            self.velocities = [0.0] * NUM_SLIDERS
-            self.targets = [0.0] * NUM_SLIDERS
+            if self.enabled:
+                return self._reply(msg, MsgType.NAK, bytes([cmd, NakReason.BUSY]))
+            if self.faults & (Fault.WATCHDOG | Fault.ESTOP):
+                return self._reply(msg, MsgType.NAK, bytes([cmd, NakReason.FAULT_LATCHED]))
+            self._start_homing()
+        elif cmd is Command.ZERO:
+            if self.enabled or self.homing:
+                return self._reply(msg, MsgType.NAK, bytes([cmd, NakReason.BUSY]))
+            for i in range(NUM_SLIDERS):
+                self._set_zero(i, 0.0)
+            self._stop()
             self.homed = True
         elif cmd is Command.ESTOP:
             self.faults |= Fault.ESTOP
@@ -158,8 +192,75 @@ class TeensyDevice:
             self._valve_switch_at = now + self.config.valve_delay
 
     def _stop(self) -> None:
+        """Stops every slider where it is; also ends a homing (the tables stay not homed)."""
+        self.homing = False
         self.targets = list(self.positions)
         self.velocities = [0.0] * NUM_SLIDERS
+        self._speed_limit = [self.config.max_velocity] * NUM_SLIDERS
+        self._phase = [_Phase.IDLE] * NUM_SLIDERS
+
+    def _move_to(self, i: int, target: float, speed: float) -> None:
+        self.targets[i], self._speed_limit[i], self._settled[i] = target, speed, False
+
+    def _set_zero(self, i: int, position_now: float) -> None:
+        """The slider is at ``position_now`` in the new frame."""
+        shift = position_now - self.positions[i]
+        self.positions[i] += shift
+        self.targets[i] += shift
+        self.origin[i] -= shift
+
+    def _start_homing(self) -> None:
+        c = self.config
+        self._stop()
+        self.homed, self.homing, self.home_failed = False, True, 0
+        self.faults &= ~Fault.HOME_FAILED
+        for i, x in enumerate(self.positions):
+            if self.end_stops >> i & 1:  # on its switch: leave it first (one stuck closed never opens)
+                self._phase[i] = _Phase.LEAVE
+                self._move_to(i, x + c.home_offset + c.home_margin, c.home_fast_speed)
+            else:
+                self._phase[i] = _Phase.SEEK_FAST
+                self._move_to(i, x - (c.travel + c.home_offset + c.home_margin), c.home_fast_speed)
+
+    def _fail_homing(self, i: int) -> None:
+        self.home_failed |= 1 << i
+        self.faults |= Fault.HOME_FAILED
+        self._stop()
+
+    def _home_step(self) -> None:
+        """One step of each table's homing: a phase ends when its switch changes or the table arrives at
+        the phase's target (for a seek, the end of the distance it may cover: a failure)."""
+        c = self.config
+        for i in range(NUM_SLIDERS):
+            if not self.homing:
+                return
+            closed = bool(self.end_stops >> i & 1)
+            x, arrived, phase = self.positions[i], self._settled[i], self._phase[i]
+            if phase in (_Phase.LEAVE, _Phase.SEEK_FAST):
+                left_or_found = closed if phase is _Phase.SEEK_FAST else not closed
+                if left_or_found:
+                    self._phase[i] = _Phase.BACK_OFF
+                    self._move_to(i, x + c.home_release, c.home_fast_speed)
+                elif arrived:
+                    self._fail_homing(i)
+            elif phase is _Phase.BACK_OFF and arrived:
+                if closed:
+                    self._fail_homing(i)  # still closed after backing off: stuck
+                else:
+                    self._phase[i] = _Phase.SEEK_SLOW
+                    self._move_to(i, x - (c.home_release + c.home_margin), c.home_slow_speed)
+            elif phase is _Phase.SEEK_SLOW:
+                if closed:
+                    self._set_zero(i, -c.home_offset)
+                    self._phase[i] = _Phase.RETURN
+                    self._move_to(i, 0.0, c.max_velocity)
+                elif arrived:
+                    self._fail_homing(i)
+            elif phase is _Phase.RETURN and arrived:
+                self._phase[i] = _Phase.DONE
+        if self.homing and all(p is _Phase.DONE for p in self._phase):
+            self.homing, self.homed = False, True
+            self._phase = [_Phase.IDLE] * NUM_SLIDERS
 
     def step(self, now: float, dt: float) -> bytes:
         """Advances the sliders, the valve and the watchdog; returns a status frame when one is due."""
@@ -169,11 +270,18 @@ class TeensyDevice:
             self._stop()
         if self._valve_switch_at is not None and now >= self._valve_switch_at:
             self.valve_open, self._valve_switch_at = self.valve_command, None
-        vmax, amax = self.config.max_velocity, self.config.max_acceleration
+        if self.homing:
+            self._home_step()
+        amax = self.config.max_acceleration
+        brake = amax * dt
         for i in range(NUM_SLIDERS):
+            vmax = self._speed_limit[i]
             error = self.targets[i] - self.positions[i]
-            # Trapezoidal: the speed that can still stop at the target, within the limits.
-            v_goal = max(-vmax, min(vmax, (2 * amax * abs(error)) ** 0.5 * (1 if error >= 0 else -1)))
+            self._settled[i] = error == 0.0 and self.velocities[i] == 0.0  # at rest for a whole tick
+            # Trapezoidal: the speed that can still stop at the target in whole ticks, slowing by amax * dt
+            # a tick (the firmware's profile).
+            v_stop = 0.5 * ((brake * brake + 8 * amax * abs(error)) ** 0.5 - brake)
+            v_goal = max(-vmax, min(vmax, v_stop if error >= 0 else -v_stop))
             dv = max(-amax * dt, min(amax * dt, v_goal - self.velocities[i]))
             self.velocities[i] += dv
             move = self.velocities[i] * dt
@@ -181,6 +289,11 @@ class TeensyDevice:
                 self.positions[i], self.velocities[i] = self.targets[i], 0.0
             else:
                 self.positions[i] += move
+        if not self.homing and any(self.end_stops >> i & 1 and v < 0 for i, v in enumerate(self.velocities)):
+            # a switch closed while its table moves towards it: stop everything, latched
+            self.faults |= Fault.ESTOP
+            self.enabled = False
+            self._stop()
         if now < self._next_status:
             return b""
         # A fixed schedule: one period after the due time, not after this late tick (else the stream runs
@@ -198,6 +311,9 @@ class TeensyDevice:
             self.applied_sequence,
             self.received,
             self._reader.bad_frames,
+            self.homing,
+            self.end_stops,
+            self.home_failed,
         )
         return encode(MsgType.STATUS, self._status_sequence, status.pack())
 
@@ -209,6 +325,27 @@ class TeensyDevice:
             b[k] = (b[k] ^ 0x5A) or 1
             return bytes(b)
         return frame
+
+
+class _Phase(enum.Enum):
+    IDLE = 0
+    LEAVE = 1  # on the switch at the start: away from it until it opens
+    SEEK_FAST = 2
+    BACK_OFF = 3
+    SEEK_SLOW = 4
+    RETURN = 5  # zeroed at the switch: to home
+    DONE = 6
+
+
+def switches(device: TeensyDevice) -> int:
+    """The simulated tables' end-stop switches (bit i closed): table i stands at ``config.tables_at[i]`` when
+    the device powers up and its switch closes at or below ``-home_offset``; ``dead_switch`` never does."""
+    c, closed = device.config, 0
+    for i in range(NUM_SLIDERS):
+        at = c.tables_at[i] + device.positions[i] + device.origin[i]
+        if i + 1 != c.dead_switch and at <= -c.home_offset:
+            closed |= 1 << i
+    return closed
 
 
 def _newer(a: int, b: int) -> bool:
@@ -290,6 +427,7 @@ class PtyEmulator:
             else:
                 time.sleep(cfg.tick)
             now = time.monotonic()
+            self.device.end_stops = switches(self.device)
             self._queue(self.device.step(now, now - last))
             last = now
             self._flush(now)

@@ -16,6 +16,7 @@ import serial.tools.list_ports
 
 from hardware_interface.protocol import (
     Command,
+    Fault,
     FrameReader,
     Message,
     MsgType,
@@ -42,6 +43,10 @@ class CommandRefusedError(LinkError):
             name = str(reason)
         super().__init__(f"the Teensy refused {command.name}: {name}")
         self.command, self.reason = command, reason
+
+
+class HomingError(LinkError):
+    """A homing that ended with the tables not homed."""
 
 
 def find_teensy() -> str:
@@ -88,6 +93,7 @@ class TeensyLink:
         self._reply_event = threading.Condition(self._lock)
         self._status: Status | None = None
         self._status_time = -float("inf")
+        self._status_count = 0
         self._last_status_seq: int | None = None
         self._sequence = 0
         self._stop = threading.Event()
@@ -155,6 +161,8 @@ class TeensyLink:
                     self.counters.status_gaps += max(0, ((msg.sequence - self._last_status_seq) & 0xFFFF) - 1)
                 self._last_status_seq = msg.sequence
                 self._status, self._status_time = Status.unpack(msg.payload), time.monotonic()
+                self._status_count += 1
+                self._reply_event.notify_all()
             elif msg.type in (MsgType.ACK, MsgType.NAK):
                 self._replies[msg.sequence] = msg
                 self._reply_event.notify_all()
@@ -211,6 +219,32 @@ class TeensyLink:
                     raise CommandRefusedError(command, reply.payload[3])
                 return
         raise LinkError(f"no answer to {command.name} from {self.port} after {retries + 1} tries")
+
+    def home(self, timeout: float = 15.0) -> Status:
+        """Homes every table on its end-stop switch (HOME; docs/protocol.md) and waits for the end, which
+        takes a few seconds; returns the first status after it. Raises HomingError naming the sliders
+        whose switch failed, LinkError when no status says the homing ended within ``timeout`` [s]."""
+        self.command(Command.HOME)
+        deadline = time.monotonic() + timeout
+        with self._lock:
+            seen = self._status_count  # frames arrive in order: a status read after the ACK came after HOME
+            while True:
+                status = self._status
+                if self._status_count > seen and not status.homing:
+                    break
+                if time.monotonic() >= deadline:
+                    raise LinkError(f"the homing on {self.port} did not end within {timeout:g} s")
+                self._reply_event.wait(max(0.0, min(0.1, deadline - time.monotonic())))
+        if status.homed:
+            return status
+        if status.faults & Fault.HOME_FAILED:
+            sliders = ", ".join(map(str, status.sliders(status.home_failed)))
+            raise HomingError(
+                f"homing failed: the end-stop switch of slider {sliders} did not close (or open) within the "
+                "travel; look at that switch, its wiring and its pin (firmware/teensy/pins.h kEndStop)"
+            )
+        faults = Fault(status.faults)
+        raise HomingError(f"the homing was ended before every table was homed (faults: {faults!s})")
 
     # --- reading ------------------------------------------------------------------------------------
 

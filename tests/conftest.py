@@ -1,5 +1,8 @@
+import contextlib
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -96,3 +99,20 @@ def all_gone(pids, within: float = 10.0) -> bool:
             return False
         time.sleep(0.1)
     return True
+
+
+@contextlib.contextmanager
+def teensy_emulator(link, *options):
+    """``ckm emulate-teensy --link LINK OPTIONS`` as a process of its own, for a command given ``--port
+    LINK``; stopped afterwards."""
+    emulator = subprocess.Popen(
+        [sys.executable, "-m", "diagrams.cli", "emulate-teensy", "--link", str(link), "--duration", "60",
+         *map(str, options)],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert emulator.stdout.readline().strip() == str(link)
+        yield
+    finally:
+        emulator.terminate()
+        emulator.wait(10)

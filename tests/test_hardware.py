@@ -89,7 +89,7 @@ def test_device_motion_profile_obeys_its_speed_and_acceleration_limits():
     config = EmulatorConfig()
     device = TeensyDevice(config)
     now, dt = 0.0, 1e-3
-    for seq, cmd in enumerate((Command.CLEAR_FAULT, Command.HOME, Command.ENABLE), 1):
+    for seq, cmd in enumerate((Command.CLEAR_FAULT, Command.ZERO, Command.ENABLE), 1):
         device.receive(encode(MsgType.COMMAND, seq, bytes([cmd])), now)
     target = np.linspace(-0.02, 0.02, 9)
     device.receive(encode(MsgType.SETPOINT, 10, Setpoint(tuple(target * 0.99), False).pack()), now)
@@ -163,6 +163,8 @@ class FirmwareDevice:
         argv = [str(firmware_device()), "--link", link_path, "--duration", str(serve.get("duration", 20.0))]
         argv += ["--drop", str(config.drop_probability), "--corrupt", str(config.corrupt_probability)]
         argv += ["--delay", str(config.reply_delay), "--seed", str(config.seed)]
+        argv += ["--tables-at", ",".join(map(repr, config.tables_at))]
+        argv += ["--dead-switch", str(config.dead_switch)]
         for key in ("unplug_at", "stall_at", "stall_for"):
             if serve.get(key) is not None:
                 argv += ["--" + key.replace("_", "-"), str(serve[key])]
@@ -208,8 +210,9 @@ def open_link(emu, tmp_path, **kw):
 
 
 def enable(link):
+    """Zeroed where the tables stand (ZERO, as parked) and enabled: the link tests need no homing."""
     link.command(Command.CLEAR_FAULT)
-    link.command(Command.HOME)
+    link.command(Command.ZERO)
     link.command(Command.ENABLE)
 
 
@@ -249,6 +252,67 @@ def test_commands_ack_nak_and_motion(emulator, tmp_path):
     assert "tx SETPOINT" in log and "rx STATUS" in log and "close" in log
 
 
+TABLES = (0.0, 0.030, -0.030, 0.012, -0.0325, 0.0, -0.005, 0.021, -0.018)
+"""Where the simulated tables stand at power-up [m from home]: at the far ends, on the switch (table 5) and
+between."""
+
+
+def test_homing_finds_every_switch_from_anywhere(emulator, tmp_path):
+    """HOME takes every table to its switch and back to its zero, wherever it stood, on its switch too; the
+    zero is the physical home (the switch closes at -32 mm): a table then sent to -30 mm keeps its switch
+    open. Both devices."""
+    config = EmulatorConfig(tables_at=TABLES)
+    emu = emulator(config)
+    with open_link(emu, tmp_path) as link:
+        link.command(Command.CLEAR_FAULT)
+        before = wait_status(link, lambda s: True)
+        assert before.end_stops == 1 << 4 and not before.homed  # table 5 stands on its switch
+        with pytest.raises(CommandRefusedError, match="NOT_HOMED"):
+            link.command(Command.ENABLE)
+        start = time.monotonic()
+        status = link.home()
+        seconds = time.monotonic() - start
+        far = config.travel + config.home_offset  # the longest seek, from the far end
+        assert far / config.home_fast_speed < seconds < 10.0
+        assert status.homed and not status.homing and status.faults == 0 and status.end_stops == 0
+        assert status.positions == (0.0,) * 9
+        if emulator.kind == "python":  # the simulated tables themselves: at home within a few slow ticks
+            at = np.add(TABLES, np.add(emu.device.positions, emu.device.origin))
+            assert np.abs(at).max() <= 1e-4  # 4 mm/s x the loop's tick (2 ms, more on a loaded machine)
+        link.command(Command.ENABLE)
+        for k in range(1, 31):  # to -30 mm, near the switches: none closes
+            link.send_setpoint(np.full(9, -0.001 * k))
+            time.sleep(0.02)
+        status = wait_status(link, lambda s: np.allclose(s.positions, -0.030, atol=1e-6))
+        assert status.enabled and status.faults == 0 and status.end_stops == 0
+    log = (tmp_path / "link.log").read_text()
+    assert "COMMAND" in log and " HOME" in log
+
+
+def test_a_dead_switch_fails_the_homing_within_the_travel(emulator, tmp_path):
+    """A switch that never closes: its table goes no farther than its travel plus the margin, everything
+    stops, HOME_FAILED is latched, the link names the slider, and nothing can be enabled. Both devices."""
+    from hardware_interface.teensy_link import HomingError
+
+    config = EmulatorConfig(tables_at=(0.0, 0.0, 0.0, 0.030, 0.0, 0.0, 0.0, 0.0, 0.0), dead_switch=4)
+    emu = emulator(config)
+    with open_link(emu, tmp_path) as link:
+        link.command(Command.CLEAR_FAULT)
+        with pytest.raises(HomingError, match="slider 4 did not close"):
+            link.home()
+        status, _ = link.status()
+        assert status.faults & Fault.HOME_FAILED and status.home_failed == 1 << 3
+        assert not status.homed and not status.homing and not status.enabled
+        seek = config.travel + config.home_offset + config.home_margin  # the whole travel and the margin
+        assert status.positions[3] == pytest.approx(-seek, abs=1e-6)
+        time.sleep(0.3)
+        assert link.status()[0].positions == status.positions  # nothing moves after the fault
+        if emulator.kind == "python":
+            assert config.tables_at[3] + emu.device.positions[3] + emu.device.origin[3] >= -seek - 1e-9
+        with pytest.raises(CommandRefusedError, match="NOT_HOMED"):
+            link.command(Command.ENABLE)
+
+
 def test_setpoint_outside_travel_is_refused(emulator, tmp_path):
     emu = emulator()
     with open_link(emu, tmp_path) as link:
@@ -275,7 +339,7 @@ def test_device_refuses_jumps_but_not_a_catch_up_after_a_stall():
             now += device.config.tick
             device.step(now, device.config.tick)
 
-    for command in (Command.HOME, Command.ENABLE):
+    for command in (Command.ZERO, Command.ENABLE):
         send(bytes([command]), MsgType.COMMAND)
     speed = 0.05  # [m/s], below the 0.08 m/s limit
     for k in range(1, 31):  # 0.3 s of a ramp, streamed on time
@@ -312,7 +376,7 @@ def test_the_device_refuses_a_set_point_with_one_slider_out_of_travel(slider, si
         seq += 1
         device.receive(encode(msg_type, seq, payload), 0.0)
 
-    for command in (Command.HOME, Command.ENABLE):
+    for command in (Command.ZERO, Command.ENABLE):
         send(bytes([command]), MsgType.COMMAND)
     inside = [0.0] * 9
     inside[slider] = sign * 0.5 * device.config.max_jump  # inside travel, within a jump: accepted
@@ -347,7 +411,7 @@ def test_each_armed_run_disables_the_robot_when_it_ends(emulator, tmp_path):
     emu = emulator()
     with open_link(emu, tmp_path) as link:
         link.command(Command.CLEAR_FAULT)
-        link.command(Command.HOME)
+        link.command(Command.ZERO)
         hardware = Hardware(link, camera=None)
         for _ in range(2):
             with hardware.armed():
@@ -583,10 +647,13 @@ def _dry_run_command(tmp_path, video, scenario: str) -> list[str]:
 
 @pytest.mark.parametrize("device", ["python", "firmware"])
 def test_heart_dry_run_against_the_emulator(tmp_path, device):
+    """The tables homed on their switches before the first ENABLE (the firmware device), or zeroed where
+    they stand (``station.parked``, the Python one)."""
     video = _video(tmp_path)
+    parked = device == "python"
     scenario = (
         "{heart_duration: 7.0, first_points: 3, approach_time: 0.5, calibration_offsets: [-0.005, 0.005],"
-        f" calibration_settle: 0.3, station: {{emulator: {device}}}}}"
+        f" calibration_settle: 0.3, station: {{emulator: {device}, parked: {str(parked).lower()}}}}}"
     )
     r = subprocess.run(
         _dry_run_command(tmp_path, video, scenario) + ["--json"],
@@ -600,6 +667,8 @@ def test_heart_dry_run_against_the_emulator(tmp_path, device):
     assert run["frames"] > 10  # the camera's frames reached the detector on the wall clock
     log = (tmp_path / "teensy.log").read_text()
     assert "COMMAND" in log and "SETPOINT" in log and "close" in log
+    first = " ZERO" if parked else " HOME"
+    assert first in log and log.find(first) < log.find(" ENABLE") and (" HOME" in log) != parked
     assert (tmp_path / "heart_42_run1.csv").stat().st_size > 0
 
 

@@ -6,13 +6,29 @@ import sys
 from pathlib import Path
 
 from diagrams.checks import writable_dir
-from diagrams.options import finite_number, integer, probability
+from diagrams.options import finite_number, floats, integer, probability
 
 HELP = "a Teensy emulator on a pty; prints the path to open"
+TABLES = (-0.033, 0.030)
+"""Where a simulated table may stand at power-up [m]: on its switch (closed at -32 mm,
+``EmulatorConfig.home_offset``) to the far end of the travel."""
+
+
+def tables_at(text: str | None) -> list[float]:
+    if text is None:
+        return [0.0] * 9
+    values = floats(text, 9, "--tables-at")
+    for k, v in enumerate(values, 1):
+        if not TABLES[0] <= v <= TABLES[1]:
+            raise ValueError(f"--tables-at: table {k} at {v:g} m; allowed: {TABLES[0]:g} to {TABLES[1]:g} m")
+    return [float(v) for v in values]
+
+
 DAY = 86400.0
 
 
 def run(args) -> None:
+    args.tables_at = tables_at(args.tables_at)
     link = Path(args.link)
     if link.exists() or link.is_symlink():
         target = os.readlink(link) if link.is_symlink() else None
@@ -27,8 +43,9 @@ def run(args) -> None:
     from hardware_interface.teensy_emulator import EmulatorConfig
 
     config = EmulatorConfig(
-        drop_probability=args.drop, corrupt_probability=args.corrupt, reply_delay=args.delay
-    )
+        drop_probability=args.drop, corrupt_probability=args.corrupt, reply_delay=args.delay,
+        tables_at=tuple(args.tables_at), dead_switch=args.dead_switch,
+    )  # fmt: skip
     serve(args.link, config, args.duration, args.unplug_at, args.parent_pid)
 
 
@@ -45,6 +62,8 @@ def _exec_firmware(args) -> None:
         ("--delay", args.delay),
         ("--unplug-at", args.unplug_at),
         ("--parent-pid", args.parent_pid),
+        ("--tables-at", ",".join(repr(float(x)) for x in args.tables_at)),
+        ("--dead-switch", args.dead_switch),
     ):
         if value is not None:
             argv += [option, str(value)]
@@ -81,6 +100,15 @@ def register(sub) -> None:
     p.add_argument(
         "--parent-pid", dest="parent_pid", type=integer(1, 2**22), help="exit when this process has exited"
     )
+    p.add_argument(
+        "--tables-at", dest="tables_at",
+        help="the simulated tables' positions at power-up: 9 comma-separated metres from home, each "
+        "-0.033 to 0.03 (default: all at home)",
+    )  # fmt: skip
+    p.add_argument(
+        "--dead-switch", dest="dead_switch", type=integer(0, 9), default=0,
+        help="a slider (1-9) whose simulated end-stop switch never closes; 0 none (default)",
+    )  # fmt: skip
     p.add_argument(
         "--device",
         choices=["python", "firmware"],

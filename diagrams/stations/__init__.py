@@ -40,6 +40,9 @@ class StationConfig:
     camera: str = ""
     """The real camera (backends 'emulator' and 'robot'): a device index, a video file, a stream URL or
     'realsense'."""
+    parked: bool = False
+    """The tables stand at home (the last session left them there): zero them where they stand instead of
+    homing them on their end-stop switches before the first run."""
     emulator: str = param("python", choices=("python", "firmware"))
     """Backend 'emulator': 'python' (hardware_interface/teensy_emulator.py) or 'firmware' (the firmware's
     C++ core built for the PC, firmware/host)."""

@@ -1,6 +1,7 @@
 """Opens the robot for a session and always closes it: the Teensy link (or a spawned emulator) and the
-camera; faults cleared and the sliders homed before, disabled (stopped) after, also on an error, Ctrl-C,
-SIGTERM or SIGHUP. Each run in between enables the robot for its own duration (``Hardware.armed``)."""
+camera; faults cleared and the tables homed on their end-stop switches (or zeroed where they stand, when
+parked) before, disabled (stopped) after, also on an error, Ctrl-C, SIGTERM or SIGHUP. Each run in
+between enables the robot for its own duration (``Hardware.armed``)."""
 
 import contextlib
 import dataclasses
@@ -82,6 +83,9 @@ class Hardware:
                 self.link.command(Command.DISABLE)
 
 
+HOMING = ("switches", "parked", "none")
+
+
 def spawn_emulator(link_path: str, device: str) -> subprocess.Popen:
     """A Teensy emulator behind the pty ``link_path`` that ends with this process: the Python one
     (``hardware_interface.emulator_process``) or the firmware's core built for the PC."""
@@ -108,12 +112,20 @@ def camera_driver(source: str, mode: tuple = (640, 480, 30)):
 
 @contextlib.contextmanager
 def hardware_session(
-    port: str, camera: str, out_dir: str | Path, device: str = "python", mode: tuple = (640, 480, 30)
+    port: str,
+    camera: str,
+    out_dir: str | Path,
+    device: str = "python",
+    mode: tuple = (640, 480, 30),
+    homing: str = "switches",
 ):
     """Yields a :class:`Hardware`; the link logs every frame to OUT/teensy.log. With ``port`` 'emulator',
     ``device`` says which emulator is spawned: 'python' or 'firmware' (the C++ core built for the PC).
     ``mode``: (width, height, fps) the RealSense streams at (the scenario's camera's). An empty ``camera``
-    opens none."""
+    opens none. ``homing``: 'switches' (HOME: each table to its end-stop switch and back to its zero),
+    'parked' (ZERO: the tables stand at home) or 'none' (not homed: nothing can be enabled)."""
+    if homing not in HOMING:
+        raise ValueError(f"homing {homing!r}; allowed: {', '.join(HOMING)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _warm_up()
@@ -128,11 +140,14 @@ def hardware_session(
             if not port:
                 raise RuntimeError("the Teensy emulator did not start")
         link = TeensyLink(port, log_path=out / "teensy.log")
-        if camera:  # none for jogging
+        link.command(Command.CLEAR_FAULT)
+        if homing == "switches":
+            link.home()
+        elif homing == "parked":
+            link.command(Command.ZERO)
+        if camera:  # none for jogging; started after the homing (a video file plays from its start)
             cam = camera_driver(camera, mode)
             cam.start()
-        for command in (Command.CLEAR_FAULT, Command.HOME):
-            link.command(command)  # each run enables the robot for itself (Hardware.armed)
         yield Hardware(link, cam)
     finally:
         with stop_signals_deferred():  # a second Ctrl-C or a SIGTERM must not cut the clean-up short

@@ -10,6 +10,10 @@ bool newer(uint16_t a, uint16_t b) {
   return d != 0 && d < 0x8000;
 }
 
+Device::Device(const DeviceConfig& config) : config_(config) {
+  for (int i = 0; i < kNumSliders; ++i) speed_limit_[i] = config_.max_velocity;
+}
+
 int32_t Device::target_steps(int i) const {
   return static_cast<int32_t>(std::lround(positions_[i] * 1000.0 * config_.steps_per_mm));
 }
@@ -49,7 +53,7 @@ void Device::handle_command(const Message& msg, double /*now*/, FrameSink& sink)
     return;
   }
   const uint8_t id = msg.payload[0];
-  if (id < 1 || id > 5) {
+  if (id < 1 || id > 6) {
     const uint8_t tail[2] = {id, static_cast<uint8_t>(NakReason::kUnknownCommand)};
     reply(msg, MsgType::kNak, tail, 2, sink);
     return;
@@ -73,9 +77,27 @@ void Device::handle_command(const Message& msg, double /*now*/, FrameSink& sink)
       stop_sliders();
       break;
     case Command::kHome:
-      for (int i = 0; i < kNumSliders; ++i) positions_[i] = velocities_[i] = targets_[i] = 0.0;
+      if (enabled_) {
+        const uint8_t tail[2] = {id, static_cast<uint8_t>(NakReason::kBusy)};
+        reply(msg, MsgType::kNak, tail, 2, sink);
+        return;
+      }
+      if (faults_ & (fault::kWatchdog | fault::kEstop)) {
+        const uint8_t tail[2] = {id, static_cast<uint8_t>(NakReason::kFaultLatched)};
+        reply(msg, MsgType::kNak, tail, 2, sink);
+        return;
+      }
+      start_homing();
+      break;
+    case Command::kZero:
+      if (enabled_ || homing_) {
+        const uint8_t tail[2] = {id, static_cast<uint8_t>(NakReason::kBusy)};
+        reply(msg, MsgType::kNak, tail, 2, sink);
+        return;
+      }
+      for (int i = 0; i < kNumSliders; ++i) set_zero(i, 0.0);
+      stop_sliders();
       homed_ = true;
-      ++home_count_;
       break;
     case Command::kEstop:
       emergency_stop();
@@ -120,10 +142,105 @@ void Device::emergency_stop() {
   stop_sliders();
 }
 
-void Device::stop_sliders() {
+void Device::stop_sliders() {  // also ends a homing: the tables stay not homed
+  homing_ = false;
   for (int i = 0; i < kNumSliders; ++i) {
     targets_[i] = positions_[i];
     velocities_[i] = 0.0;
+    speed_limit_[i] = config_.max_velocity;
+    phase_[i] = HomePhase::kIdle;
+  }
+}
+
+void Device::move_to(int i, double target, double speed) {
+  targets_[i] = target;
+  speed_limit_[i] = speed;
+  settled_[i] = false;
+}
+
+void Device::set_zero(int i, double position_now) {  // the slider is at position_now in the new frame
+  const double shift = position_now - positions_[i];
+  positions_[i] += shift;
+  targets_[i] += shift;
+  origin_[i] -= shift;
+}
+
+void Device::start_homing() {
+  stop_sliders();
+  homed_ = false;
+  homing_ = true;
+  home_failed_ = 0;
+  faults_ &= static_cast<uint16_t>(~fault::kHomeFailed);
+  const DeviceConfig& c = config_;
+  for (int i = 0; i < kNumSliders; ++i) {
+    const double x = positions_[i];
+    if (end_stops_ >> i & 1) {  // on its switch: leave it first (a switch stuck closed never opens)
+      phase_[i] = HomePhase::kLeave;
+      move_to(i, x + c.home_offset + c.home_margin, c.home_fast_speed);
+    } else {
+      phase_[i] = HomePhase::kSeekFast;
+      move_to(i, x - (c.travel + c.home_offset + c.home_margin), c.home_fast_speed);
+    }
+  }
+}
+
+void Device::fail_homing(int i) {
+  home_failed_ = static_cast<uint16_t>(home_failed_ | 1u << i);
+  faults_ |= fault::kHomeFailed;
+  stop_sliders();
+}
+
+// One step of each table's homing: a phase ends when its switch changes or the table arrives at the
+// phase's target (for a seek, the end of the distance it may cover: a failure).
+void Device::home_step() {
+  const DeviceConfig& c = config_;
+  bool all_done = true;
+  for (int i = 0; i < kNumSliders && homing_; ++i) {
+    const bool closed = end_stops_ >> i & 1;
+    const double x = positions_[i];
+    const bool arrived = settled_[i];
+    switch (phase_[i]) {
+      case HomePhase::kLeave:  // ends where the switch opens; a seek where it closes
+      case HomePhase::kSeekFast:
+        if (closed == (phase_[i] == HomePhase::kSeekFast)) {
+          phase_[i] = HomePhase::kBackOff;
+          move_to(i, x + c.home_release, c.home_fast_speed);
+        } else if (arrived) {
+          fail_homing(i);
+        }
+        break;
+      case HomePhase::kBackOff:
+        if (arrived) {
+          if (closed) {
+            fail_homing(i);  // still closed after backing off: stuck
+          } else {
+            phase_[i] = HomePhase::kSeekSlow;
+            move_to(i, x - (c.home_release + c.home_margin), c.home_slow_speed);
+          }
+        }
+        break;
+      case HomePhase::kSeekSlow:
+        if (closed) {
+          set_zero(i, -c.home_offset);
+          phase_[i] = HomePhase::kReturn;
+          move_to(i, 0.0, c.max_velocity);
+        } else if (arrived) {
+          fail_homing(i);
+        }
+        break;
+      case HomePhase::kReturn:
+        if (arrived) phase_[i] = HomePhase::kDone;
+        break;
+      case HomePhase::kIdle:
+      case HomePhase::kDone:
+        break;
+    }
+    all_done = all_done && phase_[i] == HomePhase::kDone;
+  }
+  if (homing_ && all_done) {
+    homing_ = false;
+    homed_ = true;
+    for (int i = 0; i < kNumSliders; ++i) phase_[i] = HomePhase::kIdle;
   }
 }
 
@@ -137,11 +254,17 @@ void Device::step(double now, double dt, FrameSink& sink) {
     valve_open_ = valve_command_;
     valve_switching_ = false;
   }
-  const double vmax = config_.max_velocity, amax = config_.max_acceleration;
+  if (homing_) home_step();
+  const double amax = config_.max_acceleration;
   for (int i = 0; i < kNumSliders; ++i) {
+    const double vmax = speed_limit_[i];
     const double error = targets_[i] - positions_[i];
-    // Trapezoidal: the speed that can still stop at the target, within the limits.
-    double v_goal = std::sqrt(2.0 * amax * std::fabs(error)) * (error >= 0 ? 1.0 : -1.0);
+    settled_[i] = error == 0.0 && velocities_[i] == 0.0;  // at rest for a whole tick (a homing phase ends)
+    // Trapezoidal: the speed that can still stop at the target in whole ticks of dt, slowing by
+    // amax * dt a tick (so the last tick before arrival never brakes harder than the limit).
+    const double brake = amax * dt;
+    double v_goal = 0.5 * (std::sqrt(brake * brake + 8.0 * amax * std::fabs(error)) - brake) *
+                    (error >= 0 ? 1.0 : -1.0);
     v_goal = std::fmax(-vmax, std::fmin(vmax, v_goal));
     const double dv = std::fmax(-amax * dt, std::fmin(amax * dt, v_goal - velocities_[i]));
     velocities_[i] += dv;
@@ -151,6 +274,14 @@ void Device::step(double now, double dt, FrameSink& sink) {
       velocities_[i] = 0.0;
     } else {
       positions_[i] += move;
+    }
+  }
+  if (!homing_) {  // a switch closed while its table moves towards it: stop everything, latched
+    for (int i = 0; i < kNumSliders; ++i) {
+      if ((end_stops_ >> i & 1) && velocities_[i] < 0.0) {
+        emergency_stop();
+        break;
+      }
     }
   }
   if (now < next_status_) return;
@@ -163,10 +294,13 @@ void Device::step(double now, double dt, FrameSink& sink) {
   for (int i = 0; i < kNumSliders; ++i) put_f32(payload + 4 * i, static_cast<float>(positions_[i]));
   uint8_t* p = payload + 4 * kNumSliders;
   put_u16(p, faults_);
-  p[2] = static_cast<uint8_t>((enabled_ ? 1 : 0) | (homed_ ? 2 : 0) | (valve_open_ ? 4 : 0));
+  p[2] = static_cast<uint8_t>((enabled_ ? 1 : 0) | (homed_ ? 2 : 0) | (valve_open_ ? 4 : 0) |
+                              (homing_ ? 8 : 0));
   put_u16(p + 3, applied_sequence_);
   put_u32(p + 5, received_);
   put_u32(p + 9, reader_.bad_frames);
+  put_u16(p + 13, end_stops_);
+  put_u16(p + 15, home_failed_);
   uint8_t frame[kMaxFrame];
   const size_t n = encode_frame(MsgType::kStatus, status_sequence_, payload, sizeof payload, frame);
   sink.send(frame, n);

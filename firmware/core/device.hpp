@@ -19,6 +19,15 @@ struct DeviceConfig {
   double watchdog = 0.25;          // no valid frame for this long while enabled: stop, latch WATCHDOG [s]
   double status_period = 0.01;     // STATUS every 10 ms, on a fixed schedule [s]
   double steps_per_mm = 400.0;     // lead screw and driver: 200 steps x 4 microsteps / 2 mm lead
+  // Homing (HOME): each table seeks its end-stop switch at the home end (towards negative positions) at
+  // home_fast_speed, backs off home_release, approaches it again at home_slow_speed, takes the switch's
+  // closing point as -home_offset and drives to the new zero. A switch that has not closed after the
+  // table's whole travel (travel + home_offset) plus home_margin is a latched HOME_FAILED.
+  double home_fast_speed = 0.025;  // [m/s]
+  double home_slow_speed = 0.004;  // [m/s]
+  double home_release = 0.001;     // [m]
+  double home_offset = 0.032;      // from the switch's closing point to home [m]
+  double home_margin = 0.005;      // [m]
 };
 
 // Where the device's frames go (the USB serial port, a pty, a test's buffer).
@@ -32,7 +41,7 @@ class FrameSink {
 
 class Device {
  public:
-  explicit Device(const DeviceConfig& config = DeviceConfig()) : config_(config) {}
+  explicit Device(const DeviceConfig& config = DeviceConfig());
 
   // Handles incoming bytes that arrived at time now [s]; ACK/NAK replies go to sink. Of several
   // set-points in one call (a burst after a stall) only the newest is applied.
@@ -40,17 +49,29 @@ class Device {
   // Advances the sliders, the valve and the watchdog by dt [s]; sends STATUS when one is due.
   void step(double now, double dt, FrameSink& sink);
 
+  // The end-stop switches (bit i: slider i's switch is closed), read before each step() by the Teensy
+  // layer (or a simulation of the tables).
+  void set_end_stops(uint16_t closed) { end_stops_ = closed; }
+
   const double* positions() const { return positions_; }
   const double* targets() const { return targets_; }
+  // Where each slider's zero lies in the frame the device powered up in [m]: it moves when homing or
+  // ZERO sets the zero, so position + origin is continuous (the Teensy layer re-bases its step counters
+  // on a change; a simulation of the tables finds the physical position from it).
+  const double* origin() const { return origin_; }
   // Stops every slider where it is, disables and latches ESTOP (what the ESTOP command does); for
   // device-side safety inputs such as an end stop hit during motion.
   void emergency_stop();
-  // How many HOME commands have been executed (the Teensy layer zeroes its step counters on a change).
-  uint32_t home_count() const { return home_count_; }
   // A slider's position in motor steps from home (what the Teensy layer drives the step pins to).
   int32_t target_steps(int i) const;
   bool enabled() const { return enabled_; }
   bool homed() const { return homed_; }
+  bool homing() const { return homing_; }
+  // The stepper drivers are powered: enabled, or homing.
+  bool driving() const { return enabled_ || homing_; }
+  uint16_t end_stops() const { return end_stops_; }
+  // Bit i: slider i's switch failed the last homing.
+  uint16_t home_failed() const { return home_failed_; }
   bool valve_open() const { return valve_open_; }
   uint16_t faults() const { return faults_; }
   uint16_t applied_sequence() const { return applied_sequence_; }
@@ -63,14 +84,28 @@ class Device {
   void handle_setpoint(const Message& msg, double now);
   void reply(const Message& msg, MsgType type, const uint8_t* tail, size_t n, FrameSink& sink);
   void stop_sliders();
+  void start_homing();
+  void home_step();
+  void move_to(int i, double target, double speed);
+  void fail_homing(int i);
+  void set_zero(int i, double position_now);
+
+  enum class HomePhase : uint8_t { kIdle, kLeave, kSeekFast, kBackOff, kSeekSlow, kReturn, kDone };
 
   DeviceConfig config_;
   FrameReader reader_;
   double positions_[kNumSliders] = {};
   double velocities_[kNumSliders] = {};
   double targets_[kNumSliders] = {};
+  double speed_limit_[kNumSliders] = {};
+  double origin_[kNumSliders] = {};
+  HomePhase phase_[kNumSliders] = {};
+  bool settled_[kNumSliders] = {};
   bool enabled_ = false;
   bool homed_ = false;
+  bool homing_ = false;
+  uint16_t end_stops_ = 0;
+  uint16_t home_failed_ = 0;
   uint16_t faults_ = 0;
   bool valve_command_ = false;
   bool valve_open_ = false;
@@ -86,7 +121,6 @@ class Device {
   uint16_t status_sequence_ = 0;
   double next_status_ = 0.0;
   uint32_t received_ = 0;
-  uint32_t home_count_ = 0;
 };
 
 // Sequence a is after b, with 16-bit wrap-around.

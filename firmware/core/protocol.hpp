@@ -7,13 +7,15 @@
 
 namespace ckm {
 
-constexpr uint8_t kVersion = 1;
+constexpr uint8_t kVersion = 2;
 constexpr int kNumSliders = 9;
 constexpr size_t kMaxFrame = 512;  // a longer run without a delimiter is garbage
 
 enum class MsgType : uint8_t { kSetpoint = 1, kStatus = 2, kCommand = 3, kAck = 4, kNak = 5 };
-enum class Command : uint8_t { kEnable = 1, kDisable = 2, kHome = 3, kEstop = 4, kClearFault = 5 };
-enum class NakReason : uint8_t { kUnknownCommand = 1, kFaultLatched = 2, kNotHomed = 3 };
+enum class Command : uint8_t {
+  kEnable = 1, kDisable = 2, kHome = 3, kEstop = 4, kClearFault = 5, kZero = 6
+};
+enum class NakReason : uint8_t { kUnknownCommand = 1, kFaultLatched = 2, kNotHomed = 3, kBusy = 4 };
 
 namespace fault {
 constexpr uint16_t kWatchdog = 1;
@@ -21,10 +23,12 @@ constexpr uint16_t kEstop = 2;
 constexpr uint16_t kOutOfTravel = 4;
 constexpr uint16_t kTooFast = 8;
 constexpr uint16_t kNotHomed = 16;
+constexpr uint16_t kHomeFailed = 32;  // a switch did not close (or open) within its distance
 }  // namespace fault
 
 constexpr size_t kSetpointPayload = kNumSliders * 4 + 1;             // 9 f32, u8 valve
-constexpr size_t kStatusPayload = kNumSliders * 4 + 2 + 1 + 2 + 4 + 4;  // 9 f32, u16, u8, u16, u32, u32
+// 9 f32, u16 faults, u8 flags, u16 applied, u32 received, u32 bad, u16 end-stops, u16 home failed
+constexpr size_t kStatusPayload = kNumSliders * 4 + 2 + 1 + 2 + 4 + 4 + 2 + 2;
 constexpr size_t kCommandPayload = 1;
 constexpr size_t kAckPayload = 3;
 constexpr size_t kNakPayload = 4;

@@ -1,9 +1,13 @@
 // The firmware core built for the PC, behind a pseudo-terminal exactly like the Python emulator:
 //   ckm-teensy-pc --link PATH [--duration S] [--drop P] [--corrupt P] [--delay S] [--unplug-at S]
 //                 [--stall-at S --stall-for S] [--parent-pid PID] [--seed N]
+//                 [--tables-at M,M,...] [--dead-switch K]
 // prints PATH (a symlink that follows the live pty across an emulated unplug) as its first line.
 // Faults are injected here, around the core, never inside it: dropped incoming frames, corrupted or
 // delayed outgoing ones, a stalled device (stops reading), an unplug (the pty closes, a new one appears).
+// The tables are simulated here too: each stands at --tables-at [m from home] when the device powers up
+// (default: at home) and its end-stop switch closes at or below -home_offset; --dead-switch K (1-9) never
+// closes.
 #include <fcntl.h>
 #include <pty.h>
 #include <signal.h>
@@ -37,6 +41,8 @@ struct Options {
   double duration = -1, drop = 0, corrupt = 0, delay = 0, unplug_at = -1, stall_at = -1, stall_for = 0;
   long parent_pid = 0;
   unsigned seed = 0;
+  double tables_at[ckm::kNumSliders] = {};
+  int dead_switch = 0;
 };
 
 [[noreturn]] void usage(const char* why) {
@@ -55,6 +61,32 @@ double number(const char* text, const char* name, double lo, double hi) {
   return v;
 }
 
+// The tables' positions at power-up: 9 comma-separated metres, each within the switch and the far end.
+void parse_tables(const char* text, double* out) {
+  const ckm::DeviceConfig c;
+  std::string rest = text;
+  for (int i = 0; i < ckm::kNumSliders; ++i) {
+    const size_t comma = rest.find(',');
+    if ((comma == std::string::npos) != (i == ckm::kNumSliders - 1)) {
+      usage("--tables-at: 9 comma-separated metres");
+    }
+    const std::string item = rest.substr(0, comma);
+    out[i] = number(item.c_str(), "--tables-at", -(c.home_offset + c.home_release), c.travel);
+    rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
+  }
+}
+
+uint16_t switches(const ckm::Device& d, const Options& o) {
+  uint16_t closed = 0;
+  for (int i = 0; i < ckm::kNumSliders; ++i) {
+    const double at = o.tables_at[i] + d.positions()[i] + d.origin()[i];
+    if (i + 1 != o.dead_switch && at <= -d.config().home_offset) {
+      closed = static_cast<uint16_t>(closed | 1u << i);
+    }
+  }
+  return closed;
+}
+
 Options parse(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
@@ -71,6 +103,8 @@ Options parse(int argc, char** argv) {
     else if (a == "--stall-for") o.stall_for = number(v, "--stall-for", 0, 1e9);
     else if (a == "--parent-pid") o.parent_pid = static_cast<long>(number(v, "--parent-pid", 1, 4194304));
     else if (a == "--seed") o.seed = static_cast<unsigned>(number(v, "--seed", 0, 4294967295.0));
+    else if (a == "--tables-at") parse_tables(v, o.tables_at);
+    else if (a == "--dead-switch") o.dead_switch = static_cast<int>(number(v, "--dead-switch", 0, ckm::kNumSliders));
     else usage(("unknown option " + a).c_str());
   }
   if (o.link.empty()) usage("--link PATH is required");
@@ -206,6 +240,7 @@ int main(int argc, char** argv) {
       usleep(static_cast<useconds_t>(tick * 1e6));
     }
     now = now_s();
+    device.set_end_stops(switches(device, o));
     device.step(now, now - last, pty);
     last = now;
     pty.flush(now);

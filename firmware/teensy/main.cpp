@@ -42,19 +42,18 @@ void step_interrupt() {
   }
 }
 
-// An end stop closed while its table moves towards it stops everything, as an ESTOP from the PC does
-// (latched: the PC sees the ESTOP bit and must CLEAR_FAULT, HOME and ENABLE again).
-void check_end_stops() {
+// The end-stop switches, as the core reads them (closed: LOW, bit i for slider i). The core homes on
+// them, and stops everything (latched ESTOP) when one closes while its table moves towards it.
+uint16_t end_stops() {
+  uint16_t closed = 0;
   for (int i = 0; i < ckm::kNumSliders; ++i) {
-    if (digitalReadFast(pins::kEndStop[i]) == LOW && step_target[i] < step_position[i]) {
-      device.emergency_stop();
-      return;
-    }
+    if (digitalReadFast(pins::kEndStop[i]) == LOW) closed = static_cast<uint16_t>(closed | 1u << i);
   }
+  return closed;
 }
 
 uint32_t last_tick_us = 0;
-uint32_t homes_seen = 0;
+double origin_seen[ckm::kNumSliders] = {};
 
 }  // namespace
 
@@ -82,17 +81,17 @@ void loop() {
   int n = 0;
   while (Serial.available() > 0 && n < static_cast<int>(sizeof buffer)) buffer[n++] = Serial.read();
   if (n > 0) device.receive(buffer, static_cast<size_t>(n), now, usb);
-  if (device.home_count() != homes_seen) {  // HOME zeroes the step counters where the tables stand
-    homes_seen = device.home_count();
-    noInterrupts();
-    for (int i = 0; i < ckm::kNumSliders; ++i) step_position[i] = step_target[i] = 0;
-    interrupts();
-  }
+  device.set_end_stops(end_stops());
   device.step(now, dt, usb);
-  check_end_stops();
   noInterrupts();
-  for (int i = 0; i < ckm::kNumSliders; ++i) step_target[i] = device.target_steps(i);
+  for (int i = 0; i < ckm::kNumSliders; ++i) {
+    if (device.origin()[i] != origin_seen[i]) {  // homing or ZERO moved the zero: re-base the counter
+      origin_seen[i] = device.origin()[i];
+      step_position[i] = device.target_steps(i);
+    }
+    step_target[i] = device.target_steps(i);
+  }
   interrupts();
-  digitalWriteFast(pins::kDriverEnable, device.enabled() ? LOW : HIGH);
+  digitalWriteFast(pins::kDriverEnable, device.driving() ? LOW : HIGH);
   digitalWriteFast(pins::kValve, device.valve_open() ? HIGH : LOW);
 }

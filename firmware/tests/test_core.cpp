@@ -80,7 +80,7 @@ void test_frames() {
   CHECK(frame[n - 1] == 0 && std::memchr(frame, 0, n - 1) == nullptr);
   uint8_t body[16];
   ckm::cobs_decode(frame, n - 1, body, sizeof body);
-  CHECK(body[0] == 1 && body[1] == 3 && body[2] == 0x34 && body[3] == 0x12);  // little-endian sequence
+  CHECK(body[0] == 2 && body[1] == 3 && body[2] == 0x34 && body[3] == 0x12);  // little-endian sequence
   ckm::Message msg;
   CHECK(ckm::decode_frame(frame, n - 1, &msg) && msg.sequence == 0x1234 && msg.payload[0] == 3);
   frame[2] ^= 0x01;
@@ -122,9 +122,13 @@ void test_commands() {
   Capture out;
   command(d, ckm::Command::kEnable, 0.0, out);
   CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 3);  // not homed
-  command(d, ckm::Command::kHome, 0.0, out);
+  command(d, ckm::Command::kZero, 0.0, out);  // the tables stand at home (parked): zero them there
   command(d, ckm::Command::kEnable, 0.0, out);
   CHECK(out.messages.back().type == ckm::MsgType::kAck && d.enabled());
+  command(d, ckm::Command::kZero, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 4);  // busy
+  command(d, ckm::Command::kHome, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 4);
   command(d, ckm::Command::kEstop, 0.0, out, 500);
   CHECK(!d.enabled() && (d.faults() & ckm::fault::kEstop));
   const size_t before = out.messages.size();
@@ -134,9 +138,11 @@ void test_commands() {
   CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 2);  // latched
   command(d, ckm::Command::kClearFault, 0.0, out);
   command(d, ckm::Command::kEnable, 0.0, out);
-  CHECK(d.enabled() && d.faults() == 0 && d.home_count() == 1);
-  d.emergency_stop();  // an end stop hit during motion
+  CHECK(d.enabled() && d.faults() == 0);
+  d.emergency_stop();  // a device-side safety input
   CHECK(!d.enabled() && (d.faults() & ckm::fault::kEstop));
+  command(d, ckm::Command::kHome, 0.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 2);  // latched
   command(d, ckm::Command::kClearFault, 0.0, out);
   command(d, ckm::Command::kEnable, 0.0, out);
   uint8_t p[1] = {42}, frame[ckm::kMaxFrame];
@@ -147,7 +153,7 @@ void test_commands() {
 
 void ready(ckm::Device& d, Capture& out) {
   command(d, ckm::Command::kClearFault, 0.0, out);
-  command(d, ckm::Command::kHome, 0.0, out);
+  command(d, ckm::Command::kZero, 0.0, out);
   command(d, ckm::Command::kEnable, 0.0, out);
 }
 
@@ -262,6 +268,155 @@ void test_late_ticks_keep_the_status_rate() {
   CHECK(statuses >= 89 && statuses <= 91);  // 0.9 s
 }
 
+// The tables on their lead screws with an end-stop switch at each home end: each stands at start[i]
+// [m, from home] when the device powers up; a switch closes at or below -home_offset (a dead one never, a
+// stuck one always).
+struct Tables {
+  double start[ckm::kNumSliders] = {};
+  int dead = -1, stuck = -1;
+  double at(const ckm::Device& d, int i) const { return start[i] + d.positions()[i] + d.origin()[i]; }
+  uint16_t switches(const ckm::Device& d) const {
+    uint16_t closed = 0;
+    for (int i = 0; i < ckm::kNumSliders; ++i) {
+      const bool on = i == stuck || (i != dead && at(d, i) <= -d.config().home_offset);
+      if (on) closed = static_cast<uint16_t>(closed | 1u << i);
+    }
+    return closed;
+  }
+};
+
+struct HomingRun {
+  double seconds = 0, max_speed = 0, max_acceleration = 0;
+  double min_at[ckm::kNumSliders], max_at[ckm::kNumSliders];
+  bool saw_homing_flag = false, acked = false;
+  uint16_t end_stops_seen = 0;
+};
+
+// HOME, then 1 kHz ticks (the Teensy layer's) with the switches read before each, until the homing ends.
+HomingRun home(ckm::Device& d, const Tables& t, Capture& out, double limit = 20.0) {
+  HomingRun r;
+  const double dt = 0.001;
+  double prev_at[ckm::kNumSliders], prev_v[ckm::kNumSliders] = {};
+  for (int i = 0; i < ckm::kNumSliders; ++i) r.min_at[i] = r.max_at[i] = prev_at[i] = t.at(d, i);
+  d.set_end_stops(t.switches(d));
+  command(d, ckm::Command::kHome, 0.0, out);
+  r.acked = out.messages.back().type == ckm::MsgType::kAck;
+  int k = 0;
+  for (; d.homing() && k * dt < limit; ++k) {
+    const double now = (k + 1) * dt;
+    d.set_end_stops(t.switches(d));
+    d.step(now, dt, out);
+    for (int i = 0; i < ckm::kNumSliders; ++i) {
+      const double x = t.at(d, i), v = (x - prev_at[i]) / dt;
+      r.max_speed = std::fmax(r.max_speed, std::fabs(v));
+      if (k > 0) r.max_acceleration = std::fmax(r.max_acceleration, std::fabs(v - prev_v[i]) / dt);
+      r.min_at[i] = std::fmin(r.min_at[i], x);
+      r.max_at[i] = std::fmax(r.max_at[i], x);
+      prev_at[i] = x;
+      prev_v[i] = v;
+    }
+    for (const auto& m : out.messages) {
+      if (m.type != ckm::MsgType::kStatus) continue;
+      r.saw_homing_flag = r.saw_homing_flag || (m.payload[4 * ckm::kNumSliders + 2] & 8);
+      r.end_stops_seen = static_cast<uint16_t>(r.end_stops_seen | ckm::get_u16(m.payload + 4 * ckm::kNumSliders + 13));
+    }
+    out.messages.clear();
+  }
+  r.seconds = k * dt;
+  return r;
+}
+
+void test_homing_finds_every_switch() {
+  // From anywhere in the travel, on its switch too, every table ends at its home, within the limits.
+  ckm::Device d;
+  Capture out;
+  Tables t;
+  const double starts[ckm::kNumSliders] = {0.0, 0.030, -0.030, 0.012, -0.0325, 0.0, -0.005, 0.021, -0.018};
+  for (int i = 0; i < ckm::kNumSliders; ++i) t.start[i] = starts[i];
+  const HomingRun r = home(d, t, out);
+  CHECK(r.acked);
+  CHECK(d.homed() && !d.homing() && d.faults() == 0 && d.home_failed() == 0);
+  CHECK(r.saw_homing_flag && (r.end_stops_seen & 1u << 4));  // STATUS says so while it homes
+  for (int i = 0; i < ckm::kNumSliders; ++i) {
+    CHECK(d.positions()[i] == 0.0);
+    CHECK(std::fabs(t.at(d, i)) <= d.config().home_slow_speed * 0.001 + 1e-9);  // one tick's slow approach
+    CHECK(r.min_at[i] > -d.config().home_offset - 0.001);  // the fast seek's stop past the switch is short
+  }
+  CHECK(r.max_speed <= d.config().max_velocity * (1 + 1e-9));
+  // Measured from the positions: the profile brakes by at most amax * dt a tick, but the last tick of a
+  // move is cut short at the target (its measured speed is lower than the profile's).
+  CHECK(r.max_acceleration <= d.config().max_acceleration * 1.1);
+  const double far = 0.030 + d.config().home_offset;  // the far end: the longest seek, the longest return
+  CHECK(r.seconds > far / d.config().home_fast_speed && r.seconds < 5.0);
+  command(d, ckm::Command::kEnable, r.seconds, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kAck && d.enabled());
+}
+
+void test_a_dead_switch_is_a_latched_fault_within_the_travel() {
+  ckm::Device d;
+  Capture out;
+  Tables t;
+  t.start[3] = 0.030;  // the far end: the longest way to its switch
+  t.dead = 3;
+  const HomingRun r = home(d, t, out);
+  CHECK(!d.homed() && !d.homing() && (d.faults() & ckm::fault::kHomeFailed) && d.home_failed() == 1u << 3);
+  const ckm::DeviceConfig& c = d.config();
+  CHECK(r.min_at[3] >= 0.030 - (c.travel + c.home_offset + c.home_margin) - 1e-9);  // travel + margin
+  CHECK(r.max_speed <= c.max_velocity * (1 + 1e-9));
+  double at[ckm::kNumSliders];
+  for (int i = 0; i < ckm::kNumSliders; ++i) at[i] = t.at(d, i);
+  for (int k = 1; k <= 500; ++k) {  // nothing moves after the fault
+    d.set_end_stops(t.switches(d));
+    d.step(r.seconds + k * 0.001, 0.001, out);
+  }
+  for (int i = 0; i < ckm::kNumSliders; ++i) CHECK(t.at(d, i) == at[i]);
+  command(d, ckm::Command::kEnable, r.seconds + 1.0, out);
+  CHECK(out.messages.back().type == ckm::MsgType::kNak && out.messages.back().payload[3] == 3);  // not homed
+  uint16_t named = 0;
+  for (const auto& m : out.messages) {
+    if (m.type == ckm::MsgType::kStatus) named = ckm::get_u16(m.payload + 4 * ckm::kNumSliders + 15);
+  }
+  CHECK(named == 1u << 3);  // STATUS names the slider
+  t.dead = -1;  // the wire mended: HOME again homes (it clears HOME_FAILED)
+  home(d, t, out);
+  CHECK(d.homed() && d.faults() == 0);
+}
+
+void test_a_stuck_switch_is_a_fault() {
+  ckm::Device d;
+  Capture out;
+  Tables t;
+  t.stuck = 7;
+  const HomingRun r = home(d, t, out);
+  CHECK(!d.homed() && (d.faults() & ckm::fault::kHomeFailed) && d.home_failed() == 1u << 7);
+  CHECK(r.max_at[7] <= d.config().home_offset + d.config().home_margin + 1e-9);
+}
+
+void test_disable_ends_a_homing_and_end_stops_stop_motion() {
+  ckm::Device d;
+  Capture out;
+  Tables t;
+  d.set_end_stops(t.switches(d));
+  command(d, ckm::Command::kHome, 0.0, out);
+  for (int k = 1; k <= 100; ++k) d.step(k * 0.001, 0.001, out);
+  CHECK(d.homing() && d.driving() && !d.enabled());
+  command(d, ckm::Command::kDisable, 0.1, out);
+  const double x = d.positions()[0];
+  for (int k = 101; k <= 200; ++k) d.step(k * 0.001, 0.001, out);
+  CHECK(!d.homing() && !d.homed() && !d.driving() && d.positions()[0] == x);
+  // Homed and enabled: a switch that closes while its table moves towards it stops everything (latched).
+  home(d, t, out);
+  command(d, ckm::Command::kEnable, 0.0, out);
+  double sp[ckm::kNumSliders] = {};
+  sp[2] = -0.015;
+  setpoint(d, sp, false, 0.0, out);
+  for (int k = 1; k <= 50; ++k) d.step(k * 0.001, 0.001, out);
+  CHECK(d.enabled());
+  d.set_end_stops(1u << 2);  // the table is nearer its switch than the robot thinks
+  d.step(0.051, 0.001, out);
+  CHECK(!d.enabled() && (d.faults() & ckm::fault::kEstop));
+}
+
 }  // namespace
 
 int main() {
@@ -272,6 +427,10 @@ int main() {
   test_a_burst_applies_only_its_newest_setpoint();
   test_motion_watchdog_valve_and_status_rate();
   test_late_ticks_keep_the_status_rate();
+  test_homing_finds_every_switch();
+  test_a_dead_switch_is_a_latched_fault_within_the_travel();
+  test_a_stuck_switch_is_a_fault();
+  test_disable_ends_a_homing_and_end_stops_stop_motion();
   std::printf("%d passed, %d failed\n", passed, failed);
   return failed == 0 ? 0 : 1;
 }
