@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from hardware_interface.protocol import Command, Fault
+from hardware_interface.teensy_link import HomingError
 
 STATUS_RATE_HZ = 100.0
 """The firmware's status rate (docs/protocol.md)."""
@@ -60,15 +61,39 @@ def check_link(link, seconds: float = 1.0) -> list[Check]:
     rtt = _round_trip(link)
     checks.append(Check("command round trip", rtt < 0.02, f"{1000 * rtt:.1f} ms", "below 20 ms",
                         "the USB bus (a hub, a long cable), the PC's load"))  # fmt: skip
-    link.command(Command.HOME)
-    time.sleep(2.5 / STATUS_RATE_HZ)
     status, _ = link.status()
     faults = Fault(status.faults)
     checks.append(Check("faults", status.faults == 0, str(faults) if status.faults else "none", "none",
                         "the fault: ESTOP the stop button's wiring; WATCHDOG a stalled PC"))  # fmt: skip
-    checks.append(Check("homed", status.homed, "yes" if status.homed else "no", "yes after HOME",
-                        "the firmware: it refused HOME"))  # fmt: skip
+    closed = status.sliders(status.end_stops)
+    checks.append(Check(
+        "end-stops", not closed, "closed: slider " + ", ".join(map(str, closed)) if closed else "all open",
+        "all open (no table on its switch)",
+        "a table resting on its switch (jog it off), or a switch that is not closed = LOW as "
+        "firmware/teensy/pins.h expects (normally open, to ground)",
+    ))  # fmt: skip
     return checks
+
+
+def check_homing(link, parked: bool) -> list[Check]:
+    """The tables homed on their end-stop switches (HOME), or zeroed where they stand (``parked``)."""
+    if parked:
+        link.command(Command.ZERO)
+        return [Check("homed", True, "zeroed where the tables stand (--parked)", "every table homed")]
+    start = time.monotonic()
+    try:
+        status = link.home()
+    except HomingError as e:
+        status, _ = link.status()
+        failed = status.sliders(status.home_failed)
+        value = f"slider {', '.join(map(str, failed))}: switch failed" if failed else str(e)
+        where = f"slider {', '.join(map(str, failed))}'s" if failed else "each"
+        return [Check("homed", False, value, "every table homed on its switch",
+                      f"{where} end-stop switch, its wiring and its pin (firmware/teensy/pins.h kEndStop); "
+                      "the drivers' power if no table moved")]  # fmt: skip
+    seconds = time.monotonic() - start
+    return [Check("homed", status.homed, f"in {seconds:.1f} s", "every table homed on its switch",
+                  "the firmware's homing (docs/protocol.md)")]  # fmt: skip
 
 
 def check_motion(link, sliders, step: float = 0.001, tolerance: float = 5e-5) -> list[Check]:

@@ -125,6 +125,10 @@ def add_teensy(parser: argparse.ArgumentParser) -> None:
         "--device", choices=["python", "firmware"], default="python",
         help="with --port emulator: the Python emulator or the firmware's PC build",
     )  # fmt: skip
+    parser.add_argument(
+        "--parked", action="store_true",
+        help="the tables stand at home: zero them there instead of homing them on their end-stop switches",
+    )  # fmt: skip
 
 
 def add_station(parser: argparse.ArgumentParser) -> None:

@@ -9,6 +9,7 @@ import time
 import cv2
 import numpy as np
 import pytest
+from conftest import teensy_emulator
 
 
 def ckm(*args, timeout=180):
@@ -29,7 +30,7 @@ def test_a_sane_robot_passes_every_check(device, tmp_path):
     out = json.loads(r.stdout)
     names = [c["name"] for c in out["checks"]]
     assert out["ok"] and all(c["ok"] for c in out["checks"])
-    assert names[:5] == ["status rate", "frames", "command round trip", "faults", "homed"]
+    assert names[:6] == ["status rate", "frames", "command round trip", "faults", "end-stops", "homed"]
     assert sum(name.startswith("slider ") for name in names) == 9  # each one out and back
     log = (tmp_path / "teensy.log").read_text()
     assert log.rfind("DISABLE") > log.rfind(" tx SETPOINT ")  # disabled after the moves
@@ -37,21 +38,27 @@ def test_a_sane_robot_passes_every_check(device, tmp_path):
 
 def test_a_lossy_link_fails_with_what_to_look_at(tmp_path):
     link = tmp_path / "teensy"
-    emulator = subprocess.Popen(
-        [sys.executable, "-m", "diagrams.cli", "emulate-teensy", "--link", link, "--corrupt", "0.3",
-         "--duration", "60"],
-        stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    try:
-        assert emulator.stdout.readline().strip() == str(link)
+    with teensy_emulator(link, "--corrupt", "0.3"):
         r = ckm("hardware", "check", "--port", link, "--out", tmp_path / "out", "--json")
-    finally:
-        emulator.terminate()
-        emulator.wait(10)
     assert r.returncode == 1, r.stderr
     failed = {c["name"]: c for c in json.loads(r.stdout)["checks"] if not c["ok"]}
     assert "frames" in failed and "cable" in failed["frames"]["look_at"]
     assert "status rate" in failed  # a third of the status frames lost
+
+
+def test_a_dead_end_stop_fails_the_homing_line_naming_its_slider(tmp_path):
+    """With --move the check homes the tables on their switches: a switch that never closes fails that line,
+    names its slider and where to look, and nothing is moved after it."""
+    link = tmp_path / "teensy"
+    with teensy_emulator(link, "--dead-switch", "3"):
+        r = ckm("hardware", "check", "--port", link, "--move", "--out", tmp_path / "out", "--json")
+    assert r.returncode == 1, r.stderr
+    checks = {c["name"]: c for c in json.loads(r.stdout)["checks"]}
+    assert checks["end-stops"]["ok"] and not checks["homed"]["ok"]
+    homed = checks["homed"]
+    assert "slider 3" in homed["value"] and "slider 3's end-stop switch" in homed["look_at"]
+    assert not any(name.startswith("slider ") for name in checks)  # no move after a failed homing
+    assert " tx SETPOINT " not in (tmp_path / "out" / "teensy.log").read_text()
 
 
 def test_a_camera_without_depth_fails_that_line(tmp_path):

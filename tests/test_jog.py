@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import all_gone, descendants
+from conftest import all_gone, descendants, teensy_emulator
 
 from ckm_drake.kinematics import bending_to_arc_config
 from ckm_drake.params import RobotParams
@@ -33,8 +33,8 @@ def session(tmp_path):
     emu = PtyEmulator(str(tmp_path / "teensy"))
     threading.Thread(target=emu.serve, kwargs={"duration": 30.0}, daemon=True).start()
     link = TeensyLink(emu.link_path, log_path=tmp_path / "link.log")
-    for command in (Command.CLEAR_FAULT, Command.HOME):
-        link.command(command)
+    link.command(Command.CLEAR_FAULT)
+    link.home()
     yield emu, Hardware(link, None)
     link.close()
     emu.stop()
@@ -117,3 +117,45 @@ def test_a_bad_port_is_refused_before_anything_starts(tmp_path):
     r = subprocess.run([sys.executable, "-m", "diagrams.cli", "jog", "--port", str(tmp_path / "none")],
                        capture_output=True, text=True, timeout=60)  # fmt: skip
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "no such device" in r.stderr
+
+
+def test_a_failed_homing_ends_the_jog_naming_the_slider(tmp_path):
+    """The session homes before the first ENABLE: a dead switch ends the command (exit 1, one line naming
+    the slider) before anything is enabled."""
+    link = tmp_path / "teensy"
+    with teensy_emulator(link, "--dead-switch", "2"):
+        r = subprocess.run([sys.executable, "-m", "diagrams.cli", "jog", "--port", str(link), "--out",
+                            str(tmp_path / "out"), "--duration", "1"],
+                           capture_output=True, text=True, timeout=120)  # fmt: skip
+    last = r.stderr.strip().splitlines()[-1]  # after Meshcat's line
+    assert r.returncode == 1 and last.startswith("ckm jog: failed: homing failed"), r.stderr
+    assert "slider 2 did not close" in last and "CKM_TRACEBACK" not in last
+    log = (tmp_path / "out" / "teensy.log").read_text()
+    assert " ENABLE" not in log and " tx SETPOINT " not in log
+
+
+def test_a_signal_during_the_homing_stops_the_tables(tmp_path):
+    proc = subprocess.Popen(ckm_command(tmp_path), start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    log = tmp_path / "teensy.log"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (log.exists() and " HOME" in log.read_text()):
+        time.sleep(0.05)
+    try:
+        time.sleep(0.3)  # the tables on their way to the switches (homing takes seconds)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    text = log.read_text()
+    assert text.rfind("DISABLE") > text.rfind(" HOME") and " ENABLE" not in text
+
+
+def test_parked_tables_are_zeroed_where_they_stand(tmp_path):
+    r = subprocess.run(ckm_command(tmp_path, "--parked", "--duration", "0.5"), capture_output=True, text=True,
+                       timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    log = (tmp_path / "teensy.log").read_text()
+    assert " ZERO" in log and " HOME" not in log

@@ -11,7 +11,7 @@ HELP = "check a newly wired robot: the link, the faults, the camera, and with --
 
 
 def check(args) -> None:
-    from diagrams.hardware_check import check_camera, check_link, check_motion, table
+    from diagrams.hardware_check import check_camera, check_homing, check_link, check_motion, table
     from diagrams.stations.session import hardware_session
 
     robot = robot_or_default(args)
@@ -22,10 +22,12 @@ def check(args) -> None:
             raise ValueError(f"--camera {args.camera}: a flight log is no live camera; allowed: a device "
                              "index, a stream URL, a video file or 'realsense'")  # fmt: skip
     out = writable_dir("--out", args.out)
-    with hardware_session(args.port, args.camera or "", out, args.device) as hardware:
+    with hardware_session(args.port, args.camera or "", out, args.device, homing="none") as hardware:
         checks = check_link(hardware.link)
         if args.camera is not None:
             checks += check_camera(hardware.camera, args.fps)
+        if args.move and all(c.ok for c in checks):
+            checks += check_homing(hardware.link, args.parked)
         if args.move and all(c.ok for c in checks):
             checks += check_motion(hardware.link, robot.sliders)
     ok = all(c.ok for c in checks)
@@ -46,7 +48,10 @@ def register(sub) -> None:
     add_teensy(c)
     c.add_argument("--camera", help="a camera to check too: a device index, a stream URL or 'realsense'")
     c.add_argument("--fps", type=finite_number(1.0, 240.0, "fps"), default=30.0, help="its rate (30)")
-    c.add_argument("--move", action="store_true", help="also step each slider 1 mm out and back")
+    c.add_argument(
+        "--move", action="store_true",
+        help="also home the tables on their switches and step each slider 1 mm out and back",
+    )  # fmt: skip
     c.add_argument("--out", default="out/check", help="folder for the link's frame log (out/check)")
     add_robot(c)
     add_json(c, False)

@@ -20,7 +20,8 @@ def run(args) -> None:
         check_free_port(args.meshcat_port)
     out = writable_dir("--out", args.out)
     meshcat = new_meshcat(True, port=args.meshcat_port)
-    with hardware_session(args.port, "", out, args.device) as hardware:
+    homing = "parked" if args.parked else "switches"
+    with hardware_session(args.port, "", out, args.device, homing=homing) as hardware:
         result = run_jog(robot, hardware, args.by, meshcat, args.duration)
     text = (
         f"jogged by {args.by} for {result['seconds']:.1f} s; the sliders left at "
