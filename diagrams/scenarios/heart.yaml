@@ -5,6 +5,7 @@ station:
   backend: simulated
   port: ''
   camera: ''
+  parked: false
   emulator: python
 robot:
   modules:
