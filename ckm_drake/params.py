@@ -13,6 +13,8 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw
 
+from ckm_drake.declared import check, param
+
 
 @dataclasses.dataclass
 class CkmParams:
@@ -94,6 +96,27 @@ class SliderParams:
 
 
 @dataclasses.dataclass
+class PhysicalParams:
+    """The robot's physical values beside its geometry: what the simulated plant is built from and what
+    the gravity-aware estimate (``ckm_drake/equilibrium.py``) assumes. The paper gives none of them: they
+    are assumed until ``ckm calibrate robot`` fits them to a robot."""
+
+    spring_rate: float = param(2000.0, unit="N/m", range=(10.0, 1000000.0))
+    """Axial rate of one compression spring between two plates [N/m]. Three springs at radius d_C give
+    each universal-joint axis a bending stiffness of (3/2) k d_C^2 (1.2 N m/rad for 2 kN/m, 20 mm)."""
+    cable_stiffness: float = param(5.0e4, unit="N/m", range=(100.0, 10000000.0))
+    """Axial stiffness of a steel cable with its routing [N/m] (about 0.5 mm wire over 0.5 m)."""
+    pretension: float = param(30.0, unit="N", range=(0.0, 500.0))
+    """Cable tension at the straight pose with the sliders at home [N]."""
+    cross_mass: float = param(0.003, unit="kg", range=(0.0001, 1.0))
+    """Mass of a universal joint's cross [kg]."""
+    payload_mass: float = param(0.030, unit="kg", range=(0.0, 2.0))
+    """The tools on the tip plate (a laser pointer, or a camera and a gripper) [kg]."""
+    payload_offset: float = param(0.020, unit="m", range=(0.0, 0.2))
+    """Height of the payload's centre of mass above the tip plate [m]."""
+
+
+@dataclasses.dataclass
 class ToolMount:
     """Where a tool sits on the tip plate: X_TE from xyz [m] and roll-pitch-yaw [deg] (extrinsic x-y-z)."""
 
@@ -144,6 +167,7 @@ class RobotParams:
     limits: LimitParams = dataclasses.field(default_factory=LimitParams)
     sliders: SliderParams = dataclasses.field(default_factory=SliderParams)
     tools: ToolParams = dataclasses.field(default_factory=ToolParams)
+    physical: PhysicalParams = dataclasses.field(default_factory=PhysicalParams)
 
     def __post_init__(self) -> None:
         validate_robot_params(self)
@@ -221,6 +245,7 @@ def validate_robot_params(params: RobotParams) -> None:
             f"allowed: {3 * len(params.modules)} (3 per module)"
         )
     require_finite("sliders.home_offsets", sliders.home_offsets)
+    check(params.physical, "physical.")
     for name in TOOL_NAMES:
         mount = getattr(params.tools, name)
         for field in ("xyz", "rpy_deg"):

@@ -20,6 +20,7 @@ Two modes share the geometry: ``tendon`` (the dynamics above, SAP solver, gravit
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Box, Cylinder, SceneGraph
@@ -42,37 +43,57 @@ from ckm_drake.params import TOOL_NAMES, RobotParams
 
 @dataclasses.dataclass
 class PlantParams:
-    """Physical values of the simulated robot. All are assumed: the paper gives none of them."""
+    """How the robot is simulated: the solver and the values only a simulation needs (damping, the slider
+    servos). The robot's physical values (springs, cables, masses) are the robot description's
+    (``RobotParams.physical``). All are assumed: the paper gives none of them."""
 
     mode: str = param("tendon", choices=("tendon", "kinematic"))
     """'tendon' (cable-driven dynamics) or 'kinematic' (joint positions from arc parameters)."""
     time_step: float = param(2e-3, unit="s", range=(0.0001, 0.01))
     """Discrete step of the SAP solver [s]."""
     gravity: bool = True
-    spring_rate: float = param(2000.0, unit="N/m", range=(10.0, 1000000.0))
-    """Axial rate of one compression spring between two plates [N/m]. Three springs at radius d_C give
-    each universal-joint axis a bending stiffness of (3/2) k d_C^2 (1.2 N m/rad for 2 kN/m, 20 mm)."""
     joint_damping: float = param(0.1, unit="N m s/rad", range=(0.0001, 100.0))
     """Viscous damping of every revolute joint [N m s/rad] (field notes: >= 1e-4 keeps the chain stable);
     with the cable damping it settles a step in about 1 s, as friction in the spring sheaths would."""
-    cable_stiffness: float = param(5.0e4, unit="N/m", range=(100.0, 10000000.0))
-    """Axial stiffness of a steel cable with its routing [N/m] (about 0.5 mm wire over 0.5 m)."""
     cable_damping: float = param(1000.0, unit="N s/m", range=(0.0, 100000.0))
     """Axial damping of a cable [N s/m] (friction in the brake housings and sheaths)."""
-    pretension: float = param(30.0, unit="N", range=(0.0, 500.0))
-    """Cable tension at the straight pose with the sliders at home [N]."""
     slider_mass: float = param(0.15, unit="kg", range=(0.001, 10.0))
     """Moving mass of one sliding table [kg]."""
     slider_kp: float = param(1.0e6, unit="N/m", range=(1.0, 100000000.0))
     """Slider position gain [N/m]: lead-screw tables are nearly rigid (implicit PD in SAP, so stable)."""
     slider_kd: float = param(1000.0, unit="N s/m", range=(0.0, 1000000.0))
     """Slider velocity gain [N s/m]."""
-    cross_mass: float = param(0.003, unit="kg", range=(0.0001, 1.0))
-    """Mass of a universal joint's cross [kg]."""
-    payload_mass: float = param(0.030, unit="kg", range=(0.0, 2.0))
-    """The tools on the tip plate (a laser pointer, or a camera and a gripper) [kg]."""
-    payload_offset: float = param(0.020, unit="m", range=(0.0, 0.2))
-    """Height of the payload's centre of mass above the tip plate [m]."""
+    robot_file: str = ""
+    """The simulated physical robot's description (a robot YAML, ``--plant-robot``); '': the scenario's
+    ``robot``, the model the controllers and the estimate use."""
+    spring_rate_scale: float = param(1.0, unit="", range=(0.1, 10.0))
+    """The simulated robot's spring rate, as a multiple of its description's (a mismatch to sweep)."""
+    payload_scale: float = param(1.0, unit="", range=(0.0, 10.0))
+    """The simulated robot's payload mass, as a multiple of its description's (a mismatch to sweep)."""
+
+
+def simulated_robot(model: RobotParams, params: PlantParams) -> RobotParams:
+    """The physical robot the plant is built from: ``params.robot_file``'s description (else ``model``),
+    its spring rate and payload scaled by ``params``. ValueError naming ``plant.robot_file`` where that
+    file cannot be read."""
+    robot = model
+    if params.robot_file:
+        from ckm_drake.params import load_robot_params
+
+        if not Path(params.robot_file).is_file():
+            raise ValueError(f"plant.robot_file {params.robot_file}: no such file; allowed: a robot YAML")
+        try:
+            robot = load_robot_params(params.robot_file)
+        except (RuntimeError, ValueError) as e:
+            raise ValueError(f"plant.robot_file {params.robot_file}: {' '.join(str(e).split())}") from e
+    if params.spring_rate_scale == 1.0 and params.payload_scale == 1.0:
+        return robot
+    physical = dataclasses.replace(
+        robot.physical,
+        spring_rate=robot.physical.spring_rate * params.spring_rate_scale,
+        payload_mass=robot.physical.payload_mass * params.payload_scale,
+    )
+    return dataclasses.replace(robot, physical=physical)
 
 
 _PLATE_COLOR = np.array([0.85, 0.55, 0.2, 1.0])
@@ -187,7 +208,7 @@ def add_ckm_plant(
     slider_joints, tendon_ids, stretch = [], [], 0.0
     if params.mode == "tendon":
         slider_joints = _add_sliders(plant, robot, params)
-        stretch = params.pretension / params.cable_stiffness
+        stretch = robot.physical.pretension / robot.physical.cable_stiffness
         tendon_ids = _add_cables(plant, robot, params, bending_joints, slider_joints, stretch)
     if before_finalize is not None:
         before_finalize(plant)
@@ -200,7 +221,7 @@ def _add_backbone(plant, instance, robot: RobotParams, params: PlantParams) -> l
     bending_joints = []
     for i, module in enumerate(robot.modules):
         # Three springs at radius d_C, at 120 degrees: bending stiffness (3/2) k d_C^2 about any axis.
-        k_joint = 1.5 * params.spring_rate * module.cable_offset**2
+        k_joint = 1.5 * robot.physical.spring_rate * module.cable_offset**2
         half = module.length / (2 * (module.num_plates - 1))
         plates = []
         for j in range(module.num_plates):
@@ -244,7 +265,7 @@ def _add_backbone(plant, instance, robot: RobotParams, params: PlantParams) -> l
                 )
             )
             cross = plant.AddRigidBody(
-                f"ckm{i + 1}_cross{j}", instance, _plate_inertia(params.cross_mass, 0.006, 0.006)
+                f"ckm{i + 1}_cross{j}", instance, _plate_inertia(robot.physical.cross_mass, 0.006, 0.006)
             )
             jx = plant.AddJoint(
                 RevoluteJoint(
@@ -280,9 +301,9 @@ def _add_backbone(plant, instance, robot: RobotParams, params: PlantParams) -> l
     payload = plant.AddRigidBody(
         "payload",
         instance,
-        SpatialInertia(params.payload_mass, np.zeros(3), UnitInertia.SolidBox(0.02, 0.02, 0.04)),
+        SpatialInertia(robot.physical.payload_mass, np.zeros(3), UnitInertia.SolidBox(0.02, 0.02, 0.04)),
     )
-    plant.WeldFrames(tip_frame, payload.body_frame(), RigidTransform([0, 0, params.payload_offset]))
+    plant.WeldFrames(tip_frame, payload.body_frame(), RigidTransform([0, 0, robot.physical.payload_offset]))
     _add_visual(plant, payload, RigidTransform(), Box(0.02, 0.02, 0.04), "payload", _SLIDER_COLOR)
     for name in TOOL_NAMES:  # each tool at its own pose, the one the controllers read
         plant.AddFrame(FixedOffsetFrame(name, tip_frame, RigidTransform(robot.tools.X_TE(name))))
@@ -331,7 +352,7 @@ def _add_cables(plant, robot, params, bending_joints, slider_joints, stretch) ->
                     offset=stretch - robot.sliders.home[3 * i + c],  # the pull is s - home
                     lower_limit=-np.inf,
                     upper_limit=0.0,
-                    stiffness=params.cable_stiffness,
+                    stiffness=robot.physical.cable_stiffness,
                     damping=params.cable_damping,
                 )
             )

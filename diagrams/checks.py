@@ -48,8 +48,11 @@ def check_camera(c: SimCameraConfig, prefix: str = "camera.") -> None:
 def check_rig(s) -> None:
     """A scenario with a ``station``, ``robot``, ``plant`` and ``camera``: every declared field in its range
     (``ckm_drake.declared``), then what the ranges cannot say alone."""
+    from ckm_drake.plant import simulated_robot
+
+    declared.check(s)  # first: its errors name the scenario's fields (robot.physical.spring_rate)
     validate_robot_params(s.robot)
-    declared.check(s)
+    simulated_robot(s.robot, s.plant)  # its file readable and valid
     check_station(s.station)
     check_camera(s.camera)
 

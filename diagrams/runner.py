@@ -164,16 +164,42 @@ def csv_log(path: Path, columns: list[str]) -> Iterator[tuple[Callable, list]]:
         yield sink, rows
 
 
-def estimate_error(data: np.ndarray, columns: list[str]) -> dict:
-    """The slider-based tip estimate against the truth, over every logged row: Euclidean error [mm], RMS
-    and max (None on hardware, which has no truth)."""
+def estimate_error(data: np.ndarray, columns: list[str], start: float = 0.0, phases=None) -> dict:
+    """The slider-based tip estimate against the truth, Euclidean error [mm], RMS and max, over the rows
+    logged from ``start`` [s] (after a settle: a static estimate does not follow the start's swing); with
+    ``phases`` (the IntEnum of a ``phase`` column), also ``by_phase``. None on hardware (no truth)."""
     est = data[:, [columns.index(c) for c in ("est_x", "est_y", "est_z")]]
     true = data[:, [columns.index(c) for c in ("tip_x", "tip_y", "tip_z")]]
     e = np.linalg.norm(est - true, axis=1) * 1000
-    e = e[np.isfinite(e)]
+    keep = np.isfinite(e) & (data[:, columns.index("t_s")] >= start)
+    out = _rms_max(e[keep])
+    if phases is not None:
+        phase = data[:, columns.index("phase")]
+        out["by_phase"] = {
+            p.name.lower(): _rms_max(e[keep & (phase == p)]) for p in phases if (keep & (phase == p)).any()
+        }
+    return out
+
+
+def _rms_max(e: np.ndarray) -> dict:
     if not len(e):
         return {"tip_rms_mm": None, "tip_max_mm": None}
     return {"tip_rms_mm": float(np.sqrt(np.mean(e**2))), "tip_max_mm": float(e.max())}
+
+
+def estimate_summary(results: list[dict]) -> dict:
+    """The estimate's error over a case's trials or runs [mm]: the RMS of their RMS errors, the largest
+    error."""
+    rms = [
+        r["estimate_error"]["tip_rms_mm"] for r in results if r["estimate_error"]["tip_rms_mm"] is not None
+    ]
+    peak = [
+        r["estimate_error"]["tip_max_mm"] for r in results if r["estimate_error"]["tip_max_mm"] is not None
+    ]
+    return {
+        "estimate_error_rms_mm": float(np.sqrt(np.mean(np.square(rms)))) if rms else None,
+        "estimate_error_max_mm": float(max(peak)) if peak else None,
+    }
 
 
 # --- the run loop ---------------------------------------------------------------------------------------

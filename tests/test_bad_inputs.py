@@ -141,7 +141,10 @@ BAD = [
         ["heart", "--scenario-text", "{plant: {mode: kinematic}}"],
         "plant.mode = 'kinematic'; allowed: 'tendon'",
     ),
-    (["heart", "--scenario-text", "{plant: {spring_rate: -5}}"], "plant.spring_rate = -5.0; allowed"),
+    (
+        ["heart", "--scenario-text", "{robot: {physical: {spring_rate: -5}}}"],
+        "robot.physical.spring_rate = -5.0; allowed",
+    ),
     (["heart", "--scenario-text", "{control_rate: 5000}"], "control_rate = 5000.0 Hz; allowed: 1 Hz up to"),
     (["heart", "--scenario-text", "{servo_rate: 0}"], "servo_rate = 0.0 Hz; allowed: 1 Hz up to"),
     (
@@ -228,8 +231,8 @@ BAD = [
     (["heart", "--scenario-text", "{laser_to_screen: 100}"], "laser_to_screen = 100.0; allowed: 0.01 to 1 m"),
     (["heart", "--scenario-text", "{camera: {fx: 1e-9}}"], "camera.fx = 1e-09; allowed: 10 to 10000 px"),
     (
-        ["heart", "--scenario-text", "{plant: {payload_mass: 1e9}}"],
-        "plant.payload_mass = 1000000000.0; allowed",
+        ["heart", "--scenario-text", "{robot: {physical: {payload_mass: 1e9}}}"],
+        "robot.physical.payload_mass = 1000000000.0; allowed",
     ),
     (
         ["heart", "--scenario-text", "{plant: {slider_kp: 1e30}}"],
@@ -269,8 +272,8 @@ BAD = [
     (["campaign", "heart", "--sweep", "gain=abc"], "--sweep gain=abc: "),
     (["campaign", "heart", "--sweep", "gain=2,100"], "--sweep gain=100: gain = 100.0; allowed: 0.001 to 30"),
     (
-        ["campaign", "plug", "--sweep", "plant.spring_rate=2000,1"],
-        "--sweep plant.spring_rate=1: plant.spring_rate = 1.0; allowed: 10 to 1e+06 N/m",
+        ["campaign", "plug", "--sweep", "robot.physical.spring_rate=2000,1"],
+        "--sweep robot.physical.spring_rate=1: robot.physical.spring_rate = 1.0; allowed: 10 to 1e+06 N/m",
     ),
     (["campaign", "heart", "--task", "plugin"], "unrecognized arguments: --task plugin"),
     (["campaign", "plug", "--points", "42"], "unrecognized arguments: --points 42"),

@@ -16,6 +16,7 @@ HEART_SHORT = (
 SMALLEST = {
     "campaign.py": ["--trials", "1", "--jobs", "1", "--engines", "local", "--scenario-text", HEART_SHORT],
     "control.py": [],
+    "equilibrium.py": [],
     "firmware_size.py": [],
     "flight_log.py": ["--duration", "2.5"],
     "heart.py": ["--duration", "0.2"],

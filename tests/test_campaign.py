@@ -39,7 +39,7 @@ def campaign(*argv, timeout=600):
 
 def test_a_sweep_grid_runs_every_variant_on_the_same_seeds_and_keys_name_what_runs():
     base = load_scenario(text=SHORT)
-    sweeps = [parse_sweep("gain=3,4.5"), parse_sweep("plant.spring_rate=2000,4000,8000")]
+    sweeps = [parse_sweep("gain=3,4.5"), parse_sweep("robot.physical.spring_rate=2000,4000,8000")]
     assert sweeps[1].values == (2000, 4000, 8000)
     specs = make_plan("heart", base, validate_scenario, sweeps, [{"points": 42}], 3, 10)
     assert len(specs) == 2 * 3 * 3
@@ -48,8 +48,8 @@ def test_a_sweep_grid_runs_every_variant_on_the_same_seeds_and_keys_name_what_ru
     assert len(variants) == 6
     for v in variants:  # the same seeds in every variant
         assert sorted(s.seed for s in specs if tuple(s.variant.items()) == v) == [10, 11, 12]
-    s = next(s for s in specs if s.variant == {"gain": 4.5, "plant.spring_rate": 8000})
-    assert s.scenario.gain == 4.5 and s.scenario.plant.spring_rate == 8000
+    s = next(s for s in specs if s.variant == {"gain": 4.5, "robot.physical.spring_rate": 8000})
+    assert s.scenario.gain == 4.5 and s.scenario.robot.physical.spring_rate == 8000
     assert s.scenario.heart_duration == 12.0  # the base scenario's other fields kept
     assert base.gain == 4.0  # and the base itself untouched
     again = make_plan("heart", base, validate_scenario, sweeps, [{"points": 42}], 3, 10)

@@ -58,12 +58,13 @@ def test_arc_forward_kinematics_is_eq13_and_feeds_through():
 
 @pytest.mark.parametrize("q_arc", [PAPER_START_Q, np.array([5.0, 4.0, 0.17, 1.0, 0.5, 0.17, 3.0, 6.0, 0.17])])
 def test_slider_state_estimator_inverts_the_cable_mapper(q_arc):
-    """bending -> cable lengths -> slider set-points -> estimator -> the same bending (a sign flip anywhere
-    in the chain fails), and its tip pose is the forward kinematics of that bending."""
+    """The constant-curvature estimate: bending -> cable lengths -> slider set-points -> estimator -> the
+    same bending (a sign flip anywhere in the chain fails), and its tip pose is the forward kinematics of
+    that bending."""
     mapper = CableMapper(ROBOT)
     setpoints = mapper.ideal_setpoints(q_arc)
     assert np.abs(setpoints).max() > 1e-3  # a real bend, not the straight pose
-    estimator = SliderStateEstimator(ROBOT)
+    estimator = SliderStateEstimator(ROBOT, "constant_curvature")
     ctx = estimator.CreateDefaultContext()
     estimator.GetInputPort("slider_status").FixValue(ctx, setpoints)
     u = arc_to_bending_config(ROBOT, q_arc)
@@ -71,6 +72,28 @@ def test_slider_state_estimator_inverts_the_cable_mapper(q_arc):
     X = estimator.GetOutputPort("X_WT").Eval(ctx).GetAsMatrix4()
     np.testing.assert_allclose(X, paper_chain(q_arc), atol=1e-9)
     assert feedthrough(estimator) == {("slider_status", "estimated_bending"), ("slider_status", "X_WT")}
+
+
+def test_slider_state_estimator_gives_the_equilibrium_and_its_bending():
+    """The default estimate is the static equilibrium of the robot description's jointed model; its
+    bending is the joints' (theta_x = sum b_j, theta_y = -sum a_j), and it sags below the constant-curvature
+    pose of the same sliders."""
+    from ckm_drake import equilibrium
+    from ckm_drake.plant import bending_from_joint_angles
+
+    setpoints = CableMapper(ROBOT).ideal_setpoints(PAPER_START_Q)
+    estimator = SliderStateEstimator(ROBOT)
+    ctx = estimator.CreateDefaultContext()
+    estimator.GetInputPort("slider_status").FixValue(ctx, setpoints)
+    eq = equilibrium.solve(equilibrium.static_model(ROBOT), setpoints)
+    X = estimator.GetOutputPort("X_WT").Eval(ctx).GetAsMatrix4()
+    np.testing.assert_array_equal(X, eq.X_WT)
+    u = estimator.GetOutputPort("estimated_bending").Eval(ctx)
+    np.testing.assert_array_equal(u, bending_from_joint_angles(ROBOT, equilibrium.joint_angles(ROBOT, eq.q)))
+    assert X[2, 3] < paper_chain(PAPER_START_Q)[2, 3] - 0.01  # the sag
+    assert feedthrough(estimator) == {("slider_status", "estimated_bending"), ("slider_status", "X_WT")}
+    with pytest.raises(ValueError, match="estimate = 'gravity'; allowed"):
+        SliderStateEstimator(ROBOT, "gravity")
 
 
 def _plant(mode: str):

@@ -1,5 +1,7 @@
 """The Drake model against the constant-curvature formulas and basic physics."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -14,7 +16,7 @@ from ckm_drake.kinematics import (
     module_base_poses,
     to_local,
 )
-from ckm_drake.params import PAPER_START_Q, RobotParams
+from ckm_drake.params import PAPER_START_Q, PhysicalParams, RobotParams
 from ckm_drake.plant import PlantParams, add_ckm_plant, bending_from_joint_angles, bending_joint_angles
 from diagrams.stations.sim import add_sim_station
 
@@ -90,9 +92,12 @@ def test_kinematic_mode_straight_is_exact():
     np.testing.assert_allclose(X.translation(), [0, 0, 0.67], atol=1e-15)
 
 
-def settle(u=None, setpoints=None, duration=2.0, **plant_kw):
+def settle(u=None, setpoints=None, duration=2.0, payload_mass=None, **plant_kw):
     builder = DiagramBuilder()
-    add_sim_station(builder, ROBOT, PlantParams(**plant_kw))
+    robot = ROBOT
+    if payload_mass is not None:
+        robot = dataclasses.replace(ROBOT, physical=PhysicalParams(payload_mass=payload_mass))
+    add_sim_station(builder, robot, PlantParams(**plant_kw))
     diagram = builder.Build()
     if setpoints is None:
         setpoints = slider_displacements(
@@ -158,7 +163,7 @@ def test_released_cable_goes_slack():
     kp = PlantParams().slider_kp
     tension = kp * (setpoints - sliders)  # the slider servo holds the cable: its force is the tension
     assert abs(tension[0]) < 0.01  # slack: no tension
-    assert np.all(tension[3:] > 0.9 * PlantParams().pretension)  # the other modules keep their pretension
+    assert np.all(tension[3:] > 0.9 * ROBOT.physical.pretension)  # the other modules keep their pretension
     # Decoupled (spring sheaths): the distal modules stay straight to within 1 mrad of bending.
     assert np.all(np.abs(diagram.GetOutputPort("truth.bending").Eval(context)[2:]) * 0.17 < 1e-3)
 

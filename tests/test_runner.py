@@ -82,6 +82,13 @@ def test_frame_logger_rows_and_the_estimate_error():
     unknown = np.array(rows)
     unknown[:, columns.index("tip_x")] = np.nan  # the hardware has no truth
     assert runner.estimate_error(unknown, columns) == {"tip_rms_mm": None, "tip_max_mm": None}
+    late = np.array(rows)
+    late[:2, columns.index("est_x")] += 1.0  # a metre off during the first two rows (a settle): left out
+    assert runner.estimate_error(late, columns, start=0.15)["tip_max_mm"] == pytest.approx(5.0)
+    trials = [{"estimate_error": {"tip_rms_mm": 3.0, "tip_max_mm": 5.0}},
+              {"estimate_error": {"tip_rms_mm": 4.0, "tip_max_mm": 9.0}}]  # fmt: skip
+    summary = runner.estimate_summary(trials)
+    assert summary == {"estimate_error_rms_mm": pytest.approx(12.5**0.5), "estimate_error_max_mm": 9.0}
 
 
 def test_a_signal_that_lands_inside_a_c_extension_still_stops_the_run():

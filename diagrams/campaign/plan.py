@@ -41,7 +41,9 @@ def parse_sweep(text: str) -> Sweep:
     field, sep, values = text.partition("=")
     field = field.strip()
     if not sep or not field or not values.strip():
-        raise ValueError(f"--sweep {text!r}; allowed: FIELD=V1,V2,... (e.g. plant.spring_rate=2000,8000)")
+        raise ValueError(
+            f"--sweep {text!r}; allowed: FIELD=V1,V2,... (e.g. plant.spring_rate_scale=0.7,1,1.3)"
+        )
     if any(not part.isidentifier() for part in field.split(".")):
         raise ValueError(f"--sweep {text!r}: field {field!r}; allowed: a dotted scenario field, e.g. gain")
     parsed = []

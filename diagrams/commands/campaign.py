@@ -67,7 +67,7 @@ def register(sub) -> None:
             action="append",
             default=[],
             metavar="FIELD=V1,V2,...",
-            help="a scenario field and its values (repeat for a grid), e.g. plant.spring_rate=2000,8000",
+            help="a scenario field and its values (a grid if repeated), e.g. plant.payload_scale=0.7,1,1.3",
         )
         e.add_argument("--engine", choices=["local", "ray"], default="local", help="local processes, or Ray")
         e.add_argument("--address", help="with --engine ray: the cluster to join (default: start one here)")

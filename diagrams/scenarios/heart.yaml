@@ -6,6 +6,7 @@ station:
   port: ''
   camera: ''
   parked: false
+  estimate: equilibrium
   emulator: python
 robot:
   modules:
@@ -53,21 +54,25 @@ robot:
     gripper:
       xyz: [0.0, 0.0, 0.06]
       rpy_deg: [0.0, 0.0, 0.0]
+  physical:
+    spring_rate: 2000.0
+    cable_stiffness: 50000.0
+    pretension: 30.0
+    cross_mass: 0.003
+    payload_mass: 0.03
+    payload_offset: 0.02
 plant:
   mode: tendon
   time_step: 0.002
   gravity: true
-  spring_rate: 2000.0
   joint_damping: 0.1
-  cable_stiffness: 50000.0
   cable_damping: 1000.0
-  pretension: 30.0
   slider_mass: 0.15
   slider_kp: 1000000.0
   slider_kd: 1000.0
-  cross_mass: 0.003
-  payload_mass: 0.03
-  payload_offset: 0.02
+  robot_file: ''
+  spring_rate_scale: 1.0
+  payload_scale: 1.0
 camera:
   width: 640
   height: 480

@@ -17,9 +17,10 @@ from pydrake.geometry import Meshcat
 
 from ckm_drake.declared import param
 from ckm_drake.params import RobotParams
-from ckm_drake.plant import PlantParams
+from ckm_drake.plant import PlantParams, simulated_robot
 from diagrams.stations.session import Hardware
 from systems.sim_camera import SimCameraConfig
+from systems.slider_state_estimator import ESTIMATES
 
 
 class Backend(enum.StrEnum):
@@ -43,6 +44,10 @@ class StationConfig:
     parked: bool = False
     """The tables stand at home (the last session left them there): zero them where they stand instead of
     homing them on their end-stop switches before the first run."""
+    estimate: str = param("equilibrium", choices=ESTIMATES)
+    """What the robot estimates of itself from its sliders: 'equilibrium' (the jointed model's static
+    equilibrium under gravity, with the robot description's physical values) or 'constant_curvature' (the
+    paper's inverse cable map: no gravity, for comparison)."""
     emulator: str = param("python", choices=("python", "firmware"))
     """Backend 'emulator': 'python' (hardware_interface/teensy_emulator.py) or 'firmware' (the firmware's
     C++ core built for the PC, firmware/host)."""
@@ -76,18 +81,25 @@ def make_station(
 ):
     """The station Diagram (named "station") for ``config``'s backend. The hardware backends need the
     opened ``hardware``; the simulated one adds ``scene`` (the experiment's objects) and ``camera``. With
-    ``replay`` (a ``diagrams.stations.replay.Replay``), whatever the backend, a flight log's replay."""
+    ``replay`` (a ``diagrams.stations.replay.Replay``), whatever the backend, a flight log's replay. The
+    simulated plant is ``plant``'s physical robot (``simulated_robot``: ``robot``, the model, unless the
+    scenario says otherwise)."""
     if replay is not None:
         from diagrams.stations.replay import make_replay_station
 
-        return make_replay_station(robot, replay)
+        return make_replay_station(robot, replay, config.estimate)
     if config.on_hardware:
         from diagrams.stations.hardware import make_hardware_station
 
         if hardware is None:
             raise ValueError(f"station.backend = {config.backend!r} needs an opened hardware session")
         diagram, _ = make_hardware_station(
-            robot, hardware.link, hardware.camera, period=control_period, camera_period=1.0 / camera.fps
+            robot,
+            hardware.link,
+            hardware.camera,
+            period=control_period,
+            camera_period=1.0 / camera.fps,
+            estimate=config.estimate,
         )
         return diagram
     from diagrams.stations.sim import make_sim_station
@@ -99,5 +111,7 @@ def make_station(
         scene=scene,
         meshcat=meshcat,
         meshcat_publish_period=meshcat_publish_period,
+        plant_robot=simulated_robot(robot, plant),
+        estimate=config.estimate,
     )
     return diagram

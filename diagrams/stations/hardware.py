@@ -3,7 +3,8 @@
 Ports (the same as ``diagrams/stations/sim.py``'s; a test compares them): input ``robot.slider_command``
 (9 set-points [m]) and ``gripper.valve`` (1: the air valve on, the jaws close; on the set-point frame);
 outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
-(6 [1/m], from the sliders by the inverse cable map), ``robot.X_WT`` (its tip pose), and
+(6 [1/m], from the sliders by the robot's static equilibrium, ``estimate``), ``robot.X_WT`` (its tip
+pose), and
 ``camera0.rgb_image`` / ``camera0.image_time`` (and ``camera0.depth_image`` where the camera has depth),
 and the optional input ``camera0.enabled`` (0: no new frame
 is taken). Hardware-only health signals are exported under
@@ -29,12 +30,13 @@ def make_hardware_station(
     *,
     period: float = 0.01,
     camera_period: float = 1 / 30,
+    estimate: str = "equilibrium",
 ):
     """Returns (diagram, systems) where systems names the sink and source (for their counters)."""
     builder = DiagramBuilder()
     sink = builder.AddNamedSystem("robot.teensy_sink", TeensySink(link, robot.sliders, period=period))
     source = builder.AddNamedSystem("robot.teensy_source", TeensySource(link, period=period))
-    estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
+    estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot, estimate))
     builder.Connect(source.GetOutputPort("slider_status"), estimator.GetInputPort("slider_status"))
     builder.ExportInput(sink.GetInputPort("slider_setpoints"), "robot.slider_command")
     builder.ExportInput(sink.GetInputPort("valve"), "gripper.valve")  # 1: air on, the jaws close

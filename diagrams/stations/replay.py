@@ -35,7 +35,7 @@ class Replay:
     depth: bool
 
 
-def make_replay_station(robot: RobotParams, replay: Replay):
+def make_replay_station(robot: RobotParams, replay: Replay, estimate: str = "equilibrium"):
     builder = DiagramBuilder()
     status = builder.AddNamedSystem(
         "robot.logged_status",
@@ -46,7 +46,7 @@ def make_replay_station(robot: RobotParams, replay: Replay):
             unrestricted=replay.status_unrestricted,
         ),
     )
-    estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
+    estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot, estimate))
     builder.Connect(status.get_output_port(), estimator.GetInputPort("slider_status"))
     builder.ExportOutput(status.get_output_port(), "robot.slider_status")
     builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")

@@ -52,11 +52,15 @@ def add_sim_station(
     camera: SimCameraConfig | None = None,
     scene: Scene | None = None,
     meshcat_publish_period: float | None = None,
+    plant_robot: RobotParams | None = None,
+    estimate: str = "equilibrium",
 ) -> CkmPlant:
     """Adds the simulated robot (and, if given, the experiment's scene and a camera) to ``builder`` and
-    exports the station's ports."""
+    exports the station's ports. The plant is built from ``plant_robot`` (the simulated physical robot;
+    default ``robot``), the estimate (``estimate``, a ``SliderStateEstimator``'s) from ``robot``, the
+    model the controllers use."""
     robot = robot or RobotParams()
-    ckm = add_ckm_plant(builder, robot, plant_params, getattr(scene, "add_bodies", None))
+    ckm = add_ckm_plant(builder, plant_robot or robot, plant_params, getattr(scene, "add_bodies", None))
     plant: MultibodyPlant = ckm.plant
     scene_graph = ckm.scene_graph
     reader = builder.AddNamedSystem("robot.state_reader", CkmStateReader(ckm))
@@ -86,7 +90,9 @@ def add_sim_station(
     builder.ExportOutput(reader.GetOutputPort("estimated_bending"), "truth.bending")
     builder.ExportOutput(reader.GetOutputPort("slider_positions"), "robot.slider_status")
     if ckm.mode == "tendon":  # what the robot knows of itself: its sliders, as on the hardware
-        estimator = builder.AddNamedSystem("robot.slider_state_estimator", SliderStateEstimator(robot))
+        estimator = builder.AddNamedSystem(
+            "robot.slider_state_estimator", SliderStateEstimator(robot, estimate)
+        )
         builder.Connect(reader.GetOutputPort("slider_positions"), estimator.GetInputPort("slider_status"))
         builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
         builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")

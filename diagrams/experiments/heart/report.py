@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from ckm_drake.heart import PAPER_TABLE4
+from diagrams.runner import estimate_summary
 
 TABLE_KEYS = ["max_x", "max_y", "min_x", "min_y", "mean_x", "mean_y", "rmse", "true_rmse"]
 
@@ -17,9 +18,7 @@ def _mean(values) -> float | None:
 def average(runs: list[dict]) -> dict:
     """Table 4's figures averaged over the runs, and the slider-based tip estimate's error [mm]."""
     avg = {k: _mean(r[k] for r in runs) for k in TABLE_KEYS}
-    avg["estimate_tip_rms_mm"] = _mean(r["estimate_error"]["tip_rms_mm"] for r in runs)
-    avg["estimate_tip_max_mm"] = _mean(r["estimate_error"]["tip_max_mm"] for r in runs)
-    return avg
+    return avg | estimate_summary(runs)
 
 
 def _f(value, width: int) -> str:
@@ -37,7 +36,7 @@ def format_table(results: dict) -> str:
         lines.append(
             f"{n:>6} | {a['max_x']:6.2f} {a['max_y']:6.2f} | {a['min_x']:5.2f} {a['min_y']:5.2f} | "
             f"{a['mean_x']:6.2f} {a['mean_y']:6.2f} | {a['rmse']:5.2f} {p['rmse']:6.2f} | "
-            f"{_f(a['true_rmse'], 5)} | {_f(a['estimate_tip_rms_mm'], 7)}"
+            f"{_f(a['true_rmse'], 5)} | {_f(a['estimate_error_rms_mm'], 7)}"
         )
         lines.append(
             f"{'paper':>6} | {p['max_x']:6.2f} {p['max_y']:6.2f} | {p['min_x']:5.2f} {p['min_y']:5.2f} | "

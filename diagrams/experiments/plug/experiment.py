@@ -347,7 +347,7 @@ def run_trial(scenario: PlugScenario, task: str, seed: int, model: YoloModel, *,
                 "axial_mm": _scaled(grasp_error[1], 1e3),
                 "angle_deg": _scaled(grasp_error[2], 180 / np.pi),
             },
-            "estimate_error": runner.estimate_error(data, columns),
+            "estimate_error": runner.estimate_error(data, columns, scenario.settle, Phase),
             "csv": str(out_dir / f"{tag}.csv"),
             "log": str(log_path) if log else None,
         }

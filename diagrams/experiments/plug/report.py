@@ -7,6 +7,7 @@ import numpy as np
 
 from ckm_drake.plug_task import Phase
 from ckm_drake.stats import time_summary, wilson_interval
+from diagrams.runner import estimate_summary
 
 PAPER_TABLE5 = {
     "unplug": {"successes": 5, "trials": 5, "times_s": [61, 55, 62, 58, 57], "reported": "58 +/- 2.12 s"},
@@ -26,6 +27,7 @@ def summarize(task: str, trials: list[dict]) -> dict:
         "success_wilson_95": list(wilson_interval(successes, len(trials))) if trials else None,
         "time_s": time_summary(times),
         "failures": dict(Counter(t["reason"] for t in trials if not t["success"])),
+        **estimate_summary(trials),
         "paper": PAPER_TABLE5[task] | {"time_s": time_summary(PAPER_TABLE5[task]["times_s"])},
     }
 
