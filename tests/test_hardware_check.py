@@ -23,9 +23,11 @@ def ckm(*args, timeout=180):
 
 @pytest.mark.parametrize("device", ["python", "firmware"])
 def test_a_sane_robot_passes_every_check(device, tmp_path):
+    parked = ["--parked"] if device == "firmware" else []  # the homing itself: tested on both elsewhere
     r = ckm(
-        "hardware", "check", "--port", "emulator", "--device", device, "--move", "--out", tmp_path, "--json"
-    )
+        "hardware", "check", "--port", "emulator", "--device", device, "--move", *parked, "--out", tmp_path,
+        "--json",
+    )  # fmt: skip
     assert r.returncode == 0, r.stdout + r.stderr
     out = json.loads(r.stdout)
     names = [c["name"] for c in out["checks"]]

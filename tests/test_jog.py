@@ -83,7 +83,7 @@ def test_a_slider_past_its_travel_stops_at_its_end(session):
 
 @pytest.mark.parametrize("device", ["python", "firmware"])
 def test_the_command_jogs_then_disables(device, tmp_path):
-    r = subprocess.run(ckm_command(tmp_path, "--device", device, "--duration", "1", "--json"),
+    r = subprocess.run(ckm_command(tmp_path, "--device", device, "--parked", "--duration", "1", "--json"),
                        capture_output=True, text=True, timeout=120)  # fmt: skip
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
