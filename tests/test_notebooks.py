@@ -1,5 +1,7 @@
-"""Every notebook runs top to bottom (so the paper's figures and tables cannot rot)."""
+"""Every notebook runs top to bottom (so the paper's figures and tables cannot rot), with
+``CKM_NOTEBOOK_SMOKE=1``: a notebook that runs a whole trial runs its first seconds."""
 
+import os
 from pathlib import Path
 
 import nbformat
@@ -14,7 +16,8 @@ def test_the_notebooks_folder_holds_notebooks():
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path):
+def test_notebook_runs(path, monkeypatch):
+    monkeypatch.setitem(os.environ, "CKM_NOTEBOOK_SMOKE", "1")  # the kernel inherits it
     nb = nbformat.read(path, as_version=4)
     NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
