@@ -26,10 +26,11 @@ def ckm_command(tmp_path, *args):
 @pytest.fixture
 def session(tmp_path):
     """The Python emulator on a thread and a homed link to it, as the hardware session opens them."""
-    from diagrams.stations.session import Hardware
+    from diagrams.stations.session import Hardware, warm_up
     from hardware_interface.teensy_emulator import PtyEmulator
     from hardware_interface.teensy_link import TeensyLink
 
+    warm_up()  # as the session does: no compile inside the jog's run (the watchdog would stop it)
     emu = PtyEmulator(str(tmp_path / "teensy"))
     threading.Thread(target=emu.serve, kwargs={"duration": 30.0}, daemon=True).start()
     link = TeensyLink(emu.link_path, log_path=tmp_path / "link.log")

@@ -17,16 +17,19 @@ from hardware_interface.realsense import RealSenseCamera
 from hardware_interface.teensy_link import TeensyLink
 
 
-def _warm_up() -> None:
+def warm_up() -> None:
     """Compiles the kinematics kernels now: a first compile inside a run would pause the set-point
     stream for seconds, and the Teensy's watchdog would stop the robot."""
     import numpy as np
 
+    from ckm_drake import equilibrium
     from ckm_drake.kinematics import Coordinates, tool_jacobian
     from ckm_drake.params import RobotParams
 
+    robot = RobotParams()
     for coords in Coordinates:
-        tool_jacobian(RobotParams(), np.zeros(9 if coords is Coordinates.ARC else 6) + 0.1, coords)
+        tool_jacobian(robot, np.zeros(9 if coords is Coordinates.ARC else 6) + 0.1, coords)
+    equilibrium.solve(equilibrium.static_model(robot), robot.sliders.home)  # the station's estimate
 
 
 @dataclasses.dataclass
@@ -128,7 +131,7 @@ def hardware_session(
         raise ValueError(f"homing {homing!r}; allowed: {', '.join(HOMING)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _warm_up()
+    warm_up()
     emulator = None
     link = cam = None
     try:
