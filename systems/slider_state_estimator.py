@@ -40,7 +40,6 @@ class SliderStateEstimator(LeafSystem):
         if estimate not in ESTIMATES:
             raise ValueError(f"estimate = {estimate!r}; allowed: {', '.join(map(repr, ESTIMATES))}")
         self._robot = robot
-        self._estimate = estimate
         self._home = robot.sliders.home
         self._model = equilibrium.static_model(robot) if estimate == "equilibrium" else None
         self._sliders = self.DeclareVectorInputPort("slider_status", 9)

@@ -116,3 +116,16 @@ def teensy_emulator(link, *options):
     finally:
         emulator.terminate()
         emulator.wait(10)
+
+
+def signal_and_wait(proc: subprocess.Popen, signum: int = signal.SIGTERM) -> str:
+    """Sends ``signum`` to ``proc`` alone (as a terminal's Ctrl-C reaches the foreground job), waits for it
+    and returns its stderr; then kills its process group (started with ``start_new_session``), so nothing
+    of a failed run stays behind."""
+    try:
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    return err

@@ -9,7 +9,7 @@ import time
 import cv2
 import numpy as np
 import pytest
-from conftest import all_gone, descendants
+from conftest import all_gone, descendants, signal_and_wait
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -676,8 +676,6 @@ def test_heart_dry_run_against_the_emulator(tmp_path, device):
 def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
     """Ctrl-C, a `systemctl stop` or `timeout` (SIGTERM) and a dropped ssh session (SIGHUP) end a dry run
     alike: the sliders disabled after the last set-point, the link closed, the JSON kept, no process left."""
-    import contextlib
-    import os
     import signal
 
     video = _video(tmp_path)
@@ -693,14 +691,7 @@ def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
     while not (csv_path.exists() and csv_path.stat().st_size > 500) and time.monotonic() < deadline:
         time.sleep(0.2)  # wait until the heart run is under way
     helpers = descendants(proc.pid)  # the emulator
-    try:
-        proc.send_signal(
-            getattr(signal, signum)
-        )  # to ckm alone, as a terminal's Ctrl-C reaches the foreground job
-        _, err = proc.communicate(timeout=30)
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)  # nothing of a failed run stays behind
+    err = signal_and_wait(proc, getattr(signal, signum))
     assert proc.returncode == 128 + getattr(signal, signum), err
     assert f"stopped by {signum}" in err and "Traceback" not in err
     assert helpers and all_gone(helpers)
@@ -714,8 +705,6 @@ def test_a_signal_stops_the_robot_and_keeps_the_logs(tmp_path, signum):
 
 
 def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
-    import contextlib
-    import os
     import signal
 
     scenario = (
@@ -735,12 +724,7 @@ def test_sigterm_stops_a_parallel_simulated_run_and_its_workers(tmp_path):
     while not all(p.exists() and p.stat().st_size > 300 for p in csvs) and time.monotonic() < deadline:
         time.sleep(0.2)  # both workers are running
     workers = descendants(proc.pid)
-    try:
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
+    err = signal_and_wait(proc)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "stopped by SIGTERM" in err and "Traceback" not in err
     assert len(workers) >= 2 and all_gone(workers)

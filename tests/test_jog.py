@@ -1,9 +1,7 @@
 """``ckm jog``: Meshcat sliders move the robot through the experiments' command chain; the robot is
 disabled when the jog ends, also on a signal; both emulator devices."""
 
-import contextlib
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -12,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import all_gone, descendants, teensy_emulator
+from conftest import all_gone, descendants, signal_and_wait, teensy_emulator
 
 from ckm_drake.kinematics import bending_to_arc_config
 from ckm_drake.params import RobotParams
@@ -103,12 +101,7 @@ def test_a_signal_ends_the_jog_with_the_robot_disabled(tmp_path):
     while time.monotonic() < deadline and not (log.exists() and log.read_text().count(" tx SETPOINT ") > 20):
         time.sleep(0.2)
     helpers = descendants(proc.pid)  # the emulator
-    try:
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
+    err = signal_and_wait(proc)
     assert proc.returncode == 128 + signal.SIGTERM, err
     text = log.read_text()
     assert text.rfind("DISABLE") > text.rfind(" tx SETPOINT ") and helpers and all_gone(helpers)
@@ -142,13 +135,8 @@ def test_a_signal_during_the_homing_stops_the_tables(tmp_path):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (log.exists() and " HOME" in log.read_text()):
         time.sleep(0.05)
-    try:
-        time.sleep(0.3)  # the tables on their way to the switches (homing takes seconds)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
+    time.sleep(0.3)  # the tables on their way to the switches (homing takes seconds)
+    err = signal_and_wait(proc)
     assert proc.returncode == 128 + signal.SIGTERM, err
     text = log.read_text()
     assert text.rfind("DISABLE") > text.rfind(" HOME") and " ENABLE" not in text
