@@ -43,6 +43,7 @@ COMMANDS = (
     jog,
     hardware,
 )
+NUMBER_LIST_OPTIONS = kinematics.NUMBER_LIST_OPTIONS + teensy.NUMBER_LIST_OPTIONS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,7 +65,7 @@ def _join_number_lists(argv: list[str]) -> list[str]:
     """``--q -1,0,...`` as ``--q=-1,0,...``: argparse takes a value that starts with '-' for an option."""
     out, k = [], 0
     while k < len(argv):
-        if argv[k] in kinematics.NUMBER_LIST_OPTIONS and k + 1 < len(argv) and argv[k + 1][:1] == "-":
+        if argv[k] in NUMBER_LIST_OPTIONS and k + 1 < len(argv) and argv[k + 1][:1] == "-":
             out.append(f"{argv[k]}={argv[k + 1]}")
             k += 2
         else:

@@ -268,6 +268,12 @@ BAD = [
     (["campaign", "heart", "--sweep", "gain=3,,4"], "--sweep gain=3,,4: value ''; allowed: a number"),
     (["campaign", "heart", "--sweep", "gain=3,3"], "--sweep gain=3,3: each value once"),
     (["campaign", "heart", "--sweep", "gain=3", "--sweep", "gain=4"], "--sweep gain, gain: each field once"),
+    (
+        ["emulate-teensy", "--tables-at", "-1,0,0,0,0,0,0,0,0", "--duration", "1"],
+        "--tables-at: table 1 at -1 m; allowed: -0.033 to 0.03 m",
+    ),
+    (["emulate-teensy", "--tables-at", "nan,0,0,0,0,0,0,0,0"], "allowed: finite numbers"),
+    (["emulate-teensy", "--dead-switch", "10"], "--dead-switch: 10; allowed: 0-9"),
     (["campaign", "heart", "--sweep", "no_such=1,2"], "--sweep no_such=1: "),
     (["campaign", "heart", "--sweep", "gain=abc"], "--sweep gain=abc: "),
     (["campaign", "heart", "--sweep", "gain=2,100"], "--sweep gain=100: gain = 100.0; allowed: 0.001 to 30"),

@@ -9,6 +9,8 @@ from diagrams.checks import writable_dir
 from diagrams.options import finite_number, floats, integer, probability
 
 HELP = "a Teensy emulator on a pty; prints the path to open"
+NUMBER_LIST_OPTIONS = ("--tables-at",)
+"""Options whose value may start with a minus sign (``diagrams.cli`` joins them to it)."""
 TABLES = (-0.033, 0.030)
 """Where a simulated table may stand at power-up [m]: on its switch (closed at -32 mm,
 ``EmulatorConfig.home_offset``) to the far end of the travel."""
