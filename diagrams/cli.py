@@ -109,7 +109,9 @@ def main(argv: list[str] | None = None) -> int:
 
         if isinstance(e, ValueError | UnreachableError):
             return _fail(argv, command, str(e))
-        if isinstance(e, LinkError):  # the robot's link or firmware, not this program: no traceback hint
+        from ckm_drake.robot_calibration import RobotCalibrationError
+
+        if isinstance(e, LinkError | RobotCalibrationError):  # the robot, its link or its views: no hint
             return _fail(argv, command, str(e), 1, "failed")
         if isinstance(e, OSError):
             return _fail(argv, command, f"{e.strerror or e}{': ' + str(e.filename) if e.filename else ''}", 1)

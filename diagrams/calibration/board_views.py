@@ -21,25 +21,42 @@ from systems.sim_camera import SimCameraConfig, add_sim_camera
 PIXELS_PER_SQUARE = 120
 
 
-def render_board_views(board: Board, camera: SimCameraConfig, X_CB_list) -> list[tuple[str, np.ndarray]]:
-    """(name, RGB image) for each pose ``X_CB`` (a RigidTransform: the board's frame in the camera's, its
-    origin at the first square's corner, x along its columns, y along its rows, z out of its back)."""
+def board_geometry(board: Board, folder: Path) -> tuple[Path, Box, RigidTransform]:
+    """The board's printed picture written into ``folder`` (the texture's file: it must stay while the
+    scene renders), the thin box that shows it and the box's pose X_BG in the board's frame (origin at the
+    first square's corner, x along its columns, y along its rows, z out of its back; the camera sees the
+    box's -z face, which shows the picture as it is)."""
     picture = board.image(PIXELS_PER_SQUARE)
     margin = (picture.shape[1] - board.columns * PIXELS_PER_SQUARE) / 2 / PIXELS_PER_SQUARE * board.square
     width, height = (np.array(picture.shape[1::-1]) / PIXELS_PER_SQUARE * board.square).tolist()
+    texture = Path(folder) / "board.png"
+    cv2.imwrite(str(texture), picture)
+    return (
+        texture,
+        Box(width, height, 0.002),
+        RigidTransform([width / 2 - margin, height / 2 - margin, 0.001]),
+    )
+
+
+def board_properties(texture: Path) -> PerceptionProperties:
+    properties = PerceptionProperties()
+    properties.AddProperty("phong", "diffuse_map", str(texture))
+    properties.AddProperty("label", "id", RenderLabel(1))
+    return properties
+
+
+def render_board_views(board: Board, camera: SimCameraConfig, X_CB_list) -> list[tuple[str, np.ndarray]]:
+    """(name, RGB image) for each pose ``X_CB`` (a RigidTransform: the board's frame in the camera's)."""
     with tempfile.TemporaryDirectory() as tmp:
-        texture = Path(tmp) / "board.png"
-        cv2.imwrite(str(texture), picture)
+        texture, box, X_BG = board_geometry(board, Path(tmp))
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-        body = plant.AddRigidBody("board", SpatialInertia.SolidBoxWithMass(0.1, width, height, 0.002))
-        # the box's centre in the board's frame; the camera sees its -z face, which shows the picture as is
-        X_BG = RigidTransform([width / 2 - margin, height / 2 - margin, 0.001])
-        geometry = plant.RegisterVisualGeometry(body, X_BG, Box(width, height, 0.002), "board", [1, 1, 1, 1])
+        body = plant.AddRigidBody(
+            "board", SpatialInertia.SolidBoxWithMass(0.1, box.width(), box.depth(), 0.002)
+        )
+        geometry = plant.RegisterVisualGeometry(body, X_BG, box, "board", [1, 1, 1, 1])
         plant.Finalize()
-        properties = PerceptionProperties()
-        properties.AddProperty("phong", "diffuse_map", str(texture))
-        properties.AddProperty("label", "id", RenderLabel(1))
+        properties = board_properties(texture)
         scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kPerception)  # the plant's, untextured
         scene_graph.AssignRole(plant.get_source_id(), geometry, properties)
         add_sim_camera(builder, plant, scene_graph, camera, "camera")

@@ -5,7 +5,7 @@ import sys
 import time
 from pathlib import Path
 
-from diagrams.checks import check_camera_source, writable_file
+from diagrams.checks import check_camera_source, check_teensy_port, existing_file, writable_file
 from diagrams.commands.common import emit, json_file
 from diagrams.options import add_json, finite_number, integer
 
@@ -127,7 +127,7 @@ def run(args) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("calibrate", help="calibrate the camera", description="calibrate the camera")
-    kinds = p.add_subparsers(dest="what", required=True, metavar="camera")
+    kinds = p.add_subparsers(dest="what", required=True, metavar="camera|robot")
     c = kinds.add_parser("camera", help=HELP, description=HELP)
     c.add_argument("--images", help="a folder of views of the board")
     c.add_argument("--camera", help="a live camera: a device index, a stream URL or 'realsense'")
@@ -148,3 +148,150 @@ def register(sub) -> None:
     c.add_argument("--pixels-per-square", dest="pixels_per_square", type=integer(20, 1000), default=200)
     add_json(c, True)
     c.set_defaults(func=run)
+    register_robot(kinds)
+
+
+ROBOT_HELP = "a robot's physical parameters from tip-camera views of a fixed ChArUco board"
+
+
+def run_robot(args) -> None:
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from ckm_drake.flight_log.reader import LogError
+    from ckm_drake.robot_calibration import RobotCalibrationError
+    from diagrams.calibration import robot_session as rs
+    from diagrams.commands.common import robot_params
+    from diagrams.scenario_yaml import load_typed
+
+    sources = [bool(args.simulate), args.port is not None, args.log is not None]
+    if sum(sources) != 1:
+        raise ValueError("--simulate, --port PATH|emulator or --log FILE: exactly one of them")
+    if args.scenario is not None:
+        scenario = load_typed(rs.RobotCalibrationScenario, existing_file("--scenario", args.scenario))
+    else:
+        scenario = rs.RobotCalibrationScenario()
+    model = robot_params(args)
+    if model is not None:
+        scenario.robot = model
+    if args.plant_robot is not None:
+        if not args.simulate:
+            raise ValueError("--plant-robot: only with --simulate (the simulated robot)")
+        existing_file("--plant-robot", args.plant_robot)
+        scenario.plant.robot_file = args.plant_robot
+    if args.poses is not None:
+        scenario.poses = args.poses
+    if args.port is not None:
+        check_teensy_port(args.port)
+        scenario.station.backend = "emulator" if args.port == "emulator" else "robot"
+        scenario.station.port, scenario.station.camera = args.port, args.camera
+        scenario.station.parked = args.parked
+    rs.validate_scenario(scenario)
+    if args.simulate:
+        from ckm_drake.plant import simulated_robot
+
+        simulated_robot(scenario.robot, scenario.plant)  # --plant-robot's errors, before any work
+    out = writable_file("--out", args.out)
+    json_path = json_file(args)
+    log_path = out.with_suffix(".mcap")
+    if args.log is not None:
+        try:
+            records, run = rs.records_from_log(existing_file("--log", args.log))
+        except LogError as e:
+            raise ValueError(f"--log {args.log}: {e}") from None
+        source = f"the log {args.log}"
+        log_path = None
+    else:
+        writable_file("--out", str(log_path))
+        set_points = rs.plan(scenario, args.seed)
+        records = _session(args, scenario, set_points, log_path)
+        source = f"{len(records)} poses"
+    views, seen = rs.views_of(records, scenario)
+    if not views:
+        raise RobotCalibrationError(
+            f"the board was never seen (>= {scenario.min_corners} corners) in {len(records)} views; "
+            f"corners found per view: {', '.join(str(v['corners']) for v in seen)}"
+        )
+    report = rs.calibrate(scenario, views)
+    fitted = report.pop("robot")
+    out.write_text(
+        f"# ckm calibrate robot: fitted from {source} ({report['views']['fitted']} views, "
+        f"{report['views']['held_out']} held out)\n" + yaml_dump_typed(fitted)
+    )
+    payload = {**report, "seen": seen, "robot_yaml": str(out), "log": str(log_path) if log_path else args.log}
+    if json_path:
+        from diagrams.runner import write_json
+
+        write_json(Path(json_path), payload)
+    p, e = report["parameters"], report["tip_error_mm"]
+    text = (
+        f"{report['views']['fitted']} views fitted, {report['views']['held_out']} held out (of "
+        f"{len(records)}): reprojection RMS {report['reprojection_rms_px']['after']:.3f} px\n"
+        f"spring rate {p['spring_rate']['fitted']:.1f} +/- {p['spring_rate']['std']:.1f} N/m "
+        f"(was {p['spring_rate']['initial']:g}); payload {1000 * p['payload_mass']['fitted']:.1f} +/- "
+        f"{1000 * p['payload_mass']['std']:.1f} g (was {1000 * p['payload_mass']['initial']:g})\n"
+        "home offsets [mm]: "
+        + ", ".join(f"{1000 * p[f'home_offsets[{k}]']['fitted']:.3f}" for k in range(9))
+        + (f" (not seen, kept: {', '.join(report['undetermined'])})" if report["undetermined"] else "")
+        + f"\nheld-out tip error against the {e['against']}: before {e['before']['rms']:.2f} mm RMS "
+        f"({e['before']['max']:.2f} max), after {e['after']['rms']:.2f} mm RMS "
+        f"({e['after']['max']:.2f} max)\n"
+        f"wrote {out}" + (f" and the session's log {log_path}" if log_path else "")
+    )
+    emit(args, payload, text)
+
+
+def _session(args, scenario, set_points, log_path: Path) -> list[dict]:
+    """Runs the session (simulated, or on the robot or the emulator), logging every view."""
+    import contextlib
+
+    from diagrams.calibration import robot_session as rs
+    from diagrams.flight import recording
+    from diagrams.stations.session import hardware_session
+
+    def progress(message: str) -> None:
+        if not args.json:
+            print(f"\r{message}   ", end="", file=sys.stderr, flush=True)
+
+    station = scenario.station
+    with contextlib.ExitStack() as stack:
+        hardware = None
+        if station.on_hardware:
+            cam = scenario.camera
+            hardware = stack.enter_context(
+                hardware_session(
+                    station.link_port,
+                    station.camera,
+                    log_path.parent,
+                    args.device,
+                    (cam.width, cam.height, int(cam.fps)),
+                    "parked" if station.parked else "switches",
+                )  # fmt: skip
+            )
+            hardware.adopt_intrinsics(scenario.camera)
+        run = {"seed": args.seed, "poses": len(set_points)}
+        writer = stack.enter_context(recording.open_log(log_path, "calibrate_robot", scenario, run))
+        try:
+            return rs.collect(scenario, set_points, writer=writer, hardware=hardware, progress=progress)
+        finally:
+            if not args.json:
+                print(file=sys.stderr)
+
+
+def register_robot(kinds) -> None:
+    r = kinds.add_parser("robot", help=ROBOT_HELP, description=ROBOT_HELP)
+    r.add_argument("--simulate", action="store_true", help="the simulated robot (see --plant-robot)")
+    r.add_argument("--port", help="the Teensy's serial port, or 'emulator' for a dry run")
+    r.add_argument("--log", help="fit again from a session's log (.mcap), without the robot")
+    r.add_argument("--device", choices=["python", "firmware"], default="python",
+                   help="with --port emulator: the Python emulator or the firmware's PC build")  # fmt: skip
+    r.add_argument("--parked", action="store_true", help="the tables stand at home: zero them, do not home")
+    r.add_argument("--camera", default="realsense", help="with --port: the tip camera (realsense)")
+    r.add_argument("--plant-robot", dest="plant_robot", help="with --simulate: the simulated robot's YAML")
+    r.add_argument("--robot", help="the model's robot YAML, where the fit starts (the eye-in-hand robot)")
+    r.add_argument("--scenario", help="the session's YAML (the board, the camera, the settling)")
+    r.add_argument("--poses", type=integer(8, 500), help="static poses to visit (24)")
+    r.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="the poses' random draw (0)")
+    r.add_argument("--out", default="out/robot_fitted.yaml",
+                   help="the fitted robot YAML (out/robot_fitted.yaml), its session log beside")  # fmt: skip
+    add_json(r, True)
+    r.set_defaults(func=run_robot)
