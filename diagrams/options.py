@@ -143,6 +143,10 @@ def add_station(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--camera", help="with --hardware: a device index, a video file, a stream URL or 'realsense'"
     )
+    parser.add_argument(
+        "--plant-robot", dest="plant_robot",
+        help="in simulation: the simulated robot's YAML (plant.robot_file), unlike the model's (--robot)",
+    )  # fmt: skip
 
 
 def add_log(parser: argparse.ArgumentParser) -> None:

@@ -141,3 +141,11 @@ def test_a_board_out_of_sight_is_exit_1_saying_what_was_seen(run_cli, tmp_path):
     assert status == 1
     assert "see the board" in err
     assert not (tmp_path / "fitted.yaml").exists()
+
+
+def test_experiments_take_a_plant_robot_in_simulation_only(run_cli, tmp_path):
+    status, _, err = run_cli("heart", "--plant-robot", tmp_path / "none.yaml", "--out", tmp_path)
+    assert status == 2 and "--plant-robot" in err
+    hardware = ["--hardware", "--port", "emulator", "--camera", "0"]
+    status, _, err = run_cli("heart", *hardware, "--plant-robot", UNLIKE, "--out", tmp_path)
+    assert status == 2 and "only in simulation" in err

@@ -73,6 +73,11 @@ def station_shorthands(args, scenario) -> None:
         scenario.station.camera = args.camera
     elif args.port or args.camera:
         raise ValueError("--port and --camera go with --hardware")
+    if getattr(args, "plant_robot", None) is not None:
+        if args.hardware or not hasattr(scenario, "plant"):
+            raise ValueError("--plant-robot: only in simulation (the simulated robot)")
+        existing_file("--plant-robot", args.plant_robot)
+        scenario.plant.robot_file = args.plant_robot
 
 
 def log_format(args, scenario) -> str | None:
