@@ -224,7 +224,7 @@ def collect(
             if camera_on is not None:
                 camera_on.FixValue(ctx, [0.0])
             rgb = np.array(diagram.GetOutputPort("camera0.rgb_image").Eval(ctx).data[:, :, :3])
-            return rgb, float(stamp), board.detect(rgb)
+            return rgb, float(stamp), board.detect(rgb) if rgb.size else None
 
         with hardware.armed() if hardware else contextlib.nullcontext():
             for k, target in enumerate(set_points):
@@ -255,7 +255,9 @@ def collect(
                     record["X_WT_true"] = np.asarray(X.GetAsMatrix4(), float).tolist()
                 if writer is not None:
                     t = ctx.get_time()
-                    writer.frame(t, float(stamp), rgb, None, "camera0")
+                    if rgb.size:  # none yet from a real camera
+                        writer.frame(t, float(stamp), rgb, None, "camera0")
+                        writer.json(flight_log.FRAME, t, {"image_time": float(stamp), "colour": True})
                     writer.json(VIEW, t, dict(record))
                 records.append({**record, "rgb": rgb})
                 if progress:
@@ -281,7 +283,7 @@ def _moved(before, after) -> float | None:
 def records_from_log(path: str | Path) -> tuple[list[dict], dict]:
     """A session log's view records (with their images) and its ``run`` record."""
     log = flight_log.reader.FlightLog(path)
-    log.require([VIEW, flight_log.COLOUR], "a robot calibration's refit")
+    log.require([VIEW], "a robot calibration's refit")
     if log.run.get("experiment") != "calibrate_robot":
         raise flight_log.reader.LogError(
             f"{path}: a log of {log.run.get('experiment')!r}; allowed: a `ckm calibrate robot` session's"
@@ -289,10 +291,9 @@ def records_from_log(path: str | Path) -> tuple[list[dict], dict]:
     images = dict(zip(log.log_times(flight_log.COLOUR), log.messages(flight_log.COLOUR), strict=True))
     records = []
     for record in log.json(VIEW):
-        message = images.get(round(record["t"] * 1e9))
-        if message is None:
-            raise flight_log.reader.LogError(f"{path}: view {record['index']} has no image")
-        records.append({**record, "rgb": flight_log.reader.decode_image(message)})
+        message = images.get(round(record["t"] * 1e9))  # none: the camera had no frame yet
+        rgb = np.zeros((0, 0, 3), np.uint8) if message is None else flight_log.reader.decode_image(message)
+        records.append({**record, "rgb": rgb})
     return records, log.run
 
 
@@ -301,7 +302,7 @@ def views_of(records: list[dict], s: RobotCalibrationScenario) -> tuple[list[rc.
     board = s.board.board()
     views, seen = [], []
     for record in records:
-        found = board.detect(record["rgb"])
+        found = board.detect(record["rgb"]) if record["rgb"].size else None
         corners = 0 if found is None else len(found[0])
         used = corners >= s.min_corners
         seen.append({"index": record["index"], "corners": corners, "used": used})
