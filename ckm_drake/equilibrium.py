@@ -40,7 +40,8 @@ class StaticModel:
     """The arrays of the chain, in order from the base: joint k follows fixed offset ``joint_offset[k]``
     (a translation along z, after the turn ``joint_turn[k]`` about z) from the frame before it and turns
     about its own x (``axis`` 0) or y (1); body b hangs in the frame after joint ``body_joint[b]`` at
-    ``body_offset[b]`` (z)."""
+    ``body_offset[b]`` (3). The last body is what the gripper holds, at its grasp point, massless unless
+    a solve says otherwise."""
 
     joint_turn: np.ndarray
     joint_offset: np.ndarray
@@ -57,6 +58,10 @@ class StaticModel:
     home: np.ndarray
     cable_stiffness: float
     gravity: np.ndarray
+
+    @property
+    def held_body(self) -> int:
+        return len(self.body_mass) - 1
 
 
 def static_model(
@@ -83,14 +88,14 @@ def static_model(
             axis.append(0)
             stiffness.append(k_joint)
             body_joint.append(first)  # the cross, at the joint
-            body_offset.append(0.0)
+            body_offset.append([0.0, 0.0, 0.0])
             body_mass.append(phys.cross_mass)
             turn.append(0.0)
             offset.append(0.0)
             axis.append(1)
             stiffness.append(k_joint)
             body_joint.append(first + 1)  # the plate after it
-            body_offset.append(half)
+            body_offset.append([0.0, 0.0, half])
             body_mass.append(module.plate_mass)
             for c, (rx, ry) in enumerate(cables):
                 rows.append((3 * i + c, first, ry))
@@ -99,13 +104,16 @@ def static_model(
         if i < robot.num_modules - 1:  # the next module's base plate, on the connector
             d = robot.connector_lengths[i]
             body_joint.append(len(axis) - 1)
-            body_offset.append(half + d)
+            body_offset.append([0.0, 0.0, half + d])
             body_mass.append(robot.modules[i + 1].plate_mass)
             pending_turn, pending_offset = math.radians(robot.connector_turns_deg[i]), half + d
     last_half = robot.modules[-1].length / (2 * (robot.modules[-1].num_plates - 1))
     body_joint.append(len(axis) - 1)  # the payload, above the tip plate
-    body_offset.append(last_half + phys.payload_offset)
+    body_offset.append([0.0, 0.0, last_half + phys.payload_offset])
     body_mass.append(phys.payload_mass)
+    body_joint.append(len(axis) - 1)  # what the gripper holds, at its grasp point
+    body_offset.append(np.asarray(robot.tools.gripper.X_TE()[:3, 3]) + [0.0, 0.0, last_half])
+    body_mass.append(0.0)
     coeffs = np.zeros((3 * robot.num_modules, len(axis)))
     for c, k, v in rows:
         coeffs[c, k] = v
@@ -115,7 +123,7 @@ def static_model(
         axis=np.array(axis, np.int64),
         stiffness=np.array(stiffness),
         body_joint=np.array(body_joint, np.int64),
-        body_offset=np.array(body_offset),
+        body_offset=np.array(body_offset, float).reshape(-1, 3),
         body_mass=np.array(body_mass),
         tip_offset=last_half,
         cable_coeffs=coeffs,
@@ -146,14 +154,24 @@ class Equilibrium:
 
 
 def solve(
-    model: StaticModel, sliders, q0=None, tolerance: float = 1e-9, max_iterations: int = 50
+    model: StaticModel,
+    sliders,
+    q0=None,
+    tolerance: float = 1e-9,
+    max_iterations: int = 50,
+    held_mass: float = 0.0,
 ) -> Equilibrium:
     """The equilibrium for the slider positions ``sliders`` [m] (9), from the joint angles ``q0`` (the
-    last solution, or straight). ``tolerance``: on the Newton step [rad]."""
+    last solution, or straight), with ``held_mass`` [kg] in the gripper. ``tolerance``: on the Newton
+    step [rad]."""
     n = len(model.axis)
     q = np.zeros(n) if q0 is None else np.array(q0, float)
     bias = model.cable_bias + np.asarray(sliders, float) - model.home
-    iterations, grad_norm = _newton(*_args(model), bias, q, tolerance, max_iterations)
+    args = list(_args(model))
+    if held_mass:
+        args[6] = model.body_mass.copy()
+        args[6][model.held_body] = held_mass
+    iterations, grad_norm = _newton(*args, bias, q, tolerance, max_iterations)
     X = np.empty((4, 4))
     _tip(model.joint_turn, model.joint_offset, model.axis, q, model.tip_offset, X)
     stretch = model.cable_coeffs @ q + bias
@@ -247,9 +265,10 @@ def _energy(turn, offset, axis, stiffness, body_joint, body_offset, body_mass, c
     for b in range(body_mass.shape[0]):
         j = body_joint[b]
         m = body_mass[b]
-        c0 = p[j, 0] + R[j, 0, 2] * body_offset[b]
-        c1 = p[j, 1] + R[j, 1, 2] * body_offset[b]
-        c2 = p[j, 2] + R[j, 2, 2] * body_offset[b]
+        o = body_offset[b]
+        c0 = p[j, 0] + R[j, 0, 0] * o[0] + R[j, 0, 1] * o[1] + R[j, 0, 2] * o[2]
+        c1 = p[j, 1] + R[j, 1, 0] * o[0] + R[j, 1, 1] * o[1] + R[j, 1, 2] * o[2]
+        c2 = p[j, 2] + R[j, 2, 0] * o[0] + R[j, 2, 1] * o[1] + R[j, 2, 2] * o[2]
         U -= m * (gravity[0] * c0 + gravity[1] * c1 + gravity[2] * c2)
         S[j, 0] += m * c0
         S[j, 1] += m * c1

@@ -310,6 +310,10 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
                 X0[:3, 3] += v_W * (pressing_since - state.line_since)
                 state = dataclasses.replace(state, X_WC0=tuple(X0.ravel()), line_since=pressing_since)
             v_W = v_W * (press / config.stroke_speed)
+            # pressed against the receptacle, the estimate (of a robot without that load) leaves the line
+            # by the push itself: pulling it back would push the blades across their slots
+            return state, line_twist(dataclasses.replace(config, line_gain=0.0), state, X_WC, v_W,
+                                     t - state.line_since)  # fmt: skip
         return state, line_twist(config, state, X_WC, v_W, t - state.line_since)
     if state.phase is Phase.GRIP:
         if elapsed < config.grip_wait:

@@ -45,12 +45,24 @@ class PlugTaskSequencer(LeafSystem):
         self._twist = self.DeclareDiscreteState(6)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("V_C", self._twist)
-        self.DeclareVectorOutputPort("valve", 1, lambda c, o: o.SetFromVector([self.task_state(c).valve]))
+        of_state = {self.abstract_state_ticket(self._state)}  # no feedthrough: the estimate takes the valve
         self.DeclareVectorOutputPort(
-            "phase", 1, lambda c, o: o.SetFromVector([int(self.task_state(c).phase)])
+            "valve",
+            1,
+            lambda c, o: o.SetFromVector([self.task_state(c).valve]),
+            prerequisites_of_calc=of_state,
         )
         self.DeclareVectorOutputPort(
-            "feature_error", 5, lambda c, o: o.SetFromVector(self.task_state(c).error)
+            "phase",
+            1,
+            lambda c, o: o.SetFromVector([int(self.task_state(c).phase)]),
+            prerequisites_of_calc=of_state,
+        )
+        self.DeclareVectorOutputPort(
+            "feature_error",
+            5,
+            lambda c, o: o.SetFromVector(self.task_state(c).error),
+            prerequisites_of_calc=of_state,
         )
         self.DeclareStateOutputPort("task_state", self._state)
         self.DeclareVectorOutputPort(

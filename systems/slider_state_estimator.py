@@ -22,6 +22,7 @@ class SliderStateEstimator(LeafSystem):
         name: SliderStateEstimator
         input_ports:
         - slider_status
+        - held_mass (optional)
         output_ports:
         - estimated_bending
         - X_WT
@@ -30,9 +31,10 @@ class SliderStateEstimator(LeafSystem):
     the jointed model under gravity at those slider positions (``ckm_drake/equilibrium.py``: springs,
     cables that pull only when stretched, the plates', crosses' and payload's masses, all from the robot
     description's ``physical`` values); ``estimated_bending`` [1/m] (6) is its joints' bending, ``X_WT``
-    its tip pose. With 'constant_curvature': the paper's cable map inverted (eq. 6-10, the backbone length
-    fixed) and its constant-curvature tip pose: no gravity, no stretch. Both outputs depend on the input
-    directly and share one solve (a cache entry).
+    its tip pose. ``held_mass`` [kg] (1; unconnected: 0) is what the gripper holds, at its grasp point
+    (the equilibrium only). With 'constant_curvature': the paper's cable map inverted (eq. 6-10, the
+    backbone length fixed) and its constant-curvature tip pose: no gravity, no stretch. Both outputs
+    depend on the inputs directly and share one solve (a cache entry).
     """
 
     def __init__(self, robot: RobotParams, estimate: str = "equilibrium"):
@@ -43,10 +45,14 @@ class SliderStateEstimator(LeafSystem):
         self._home = robot.sliders.home
         self._model = equilibrium.static_model(robot) if estimate == "equilibrium" else None
         self._sliders = self.DeclareVectorInputPort("slider_status", 9)
+        self._held = self.DeclareVectorInputPort("held_mass", 1)
         self._solution = self.DeclareCacheEntry(
             "estimate",
             ValueProducer(allocate=lambda: AbstractValue.Make([None]), calc=self._solve),
-            {self.input_port_ticket(self._sliders.get_index())},
+            {
+                self.input_port_ticket(self._sliders.get_index()),
+                self.input_port_ticket(self._held.get_index()),
+            },
         )
         self.DeclareVectorOutputPort(
             "estimated_bending", BasicVector(2 * robot.num_modules), self._calc_bending
@@ -64,7 +70,9 @@ class SliderStateEstimator(LeafSystem):
             u = np.array(u)
             value.set_value([(u, forward_kinematics(self._robot, u, Coordinates.BENDING))])
             return
-        eq = equilibrium.solve(self._model, sliders)  # from straight: 0.2 ms, the same answer every time
+        held = float(self._held.Eval(context)[0]) if self._held.HasValue(context) else 0.0
+        # from straight: 0.2 ms, the same answer every time
+        eq = equilibrium.solve(self._model, sliders, held_mass=held)
         angles = equilibrium.joint_angles(self._robot, eq.q)
         value.set_value([(bending_from_joint_angles(self._robot, angles), eq.X_WT)])
 

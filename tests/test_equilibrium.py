@@ -94,3 +94,21 @@ def test_the_drake_plant_settles_where_the_equilibrium_says():
         np.testing.assert_allclose(eq.q, q_plant, atol=1e-5)
         assert np.linalg.norm(eq.X_WT[:3, 3] - tip) < 1e-5
         assert sag > 0.01 or not u.any()  # standing straight, gravity only compresses
+
+
+def test_a_held_mass_is_the_payload_moved_to_the_combined_centre_of_mass():
+    """Gravity on one rigid body sees only its mass and first moment: the payload p at z0 with m held at the
+    grasp point z1 is the payload p + m at (p z0 + m z1) / (p + m)."""
+    robot = RobotParams()
+    p, z0 = robot.physical.payload_mass, robot.physical.payload_offset
+    z1 = robot.tools.gripper.X_TE()[2, 3]
+    m = 0.05
+    combined = dataclasses.replace(
+        robot.physical, payload_mass=p + m, payload_offset=(p * z0 + m * z1) / (p + m)
+    )
+    sliders = robot.sliders.home + np.array([4, -2, -2, -3, 1.5, 1.5, 2, -1, -1]) * 1e-3
+    held = equilibrium.solve(equilibrium.static_model(robot), sliders, held_mass=m)
+    moved = equilibrium.solve(equilibrium.static_model(robot, combined), sliders)
+    np.testing.assert_allclose(held.X_WT, moved.X_WT, atol=1e-9)
+    free = equilibrium.solve(equilibrium.static_model(robot), sliders)
+    assert held.X_WT[2, 3] < free.X_WT[2, 3] - 1e-4  # and it sags

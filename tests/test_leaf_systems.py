@@ -71,7 +71,9 @@ def test_slider_state_estimator_inverts_the_cable_mapper(q_arc):
     np.testing.assert_allclose(estimator.GetOutputPort("estimated_bending").Eval(ctx), u, atol=1e-9)
     X = estimator.GetOutputPort("X_WT").Eval(ctx).GetAsMatrix4()
     np.testing.assert_allclose(X, paper_chain(q_arc), atol=1e-9)
-    assert feedthrough(estimator) == {("slider_status", "estimated_bending"), ("slider_status", "X_WT")}
+    assert feedthrough(estimator) == {
+        (i, o) for i in ("slider_status", "held_mass") for o in ("estimated_bending", "X_WT")
+    }
 
 
 def test_slider_state_estimator_gives_the_equilibrium_and_its_bending():
@@ -91,7 +93,13 @@ def test_slider_state_estimator_gives_the_equilibrium_and_its_bending():
     u = estimator.GetOutputPort("estimated_bending").Eval(ctx)
     np.testing.assert_array_equal(u, bending_from_joint_angles(ROBOT, equilibrium.joint_angles(ROBOT, eq.q)))
     assert X[2, 3] < paper_chain(PAPER_START_Q)[2, 3] - 0.01  # the sag
-    assert feedthrough(estimator) == {("slider_status", "estimated_bending"), ("slider_status", "X_WT")}
+    assert feedthrough(estimator) == {
+        (i, o) for i in ("slider_status", "held_mass") for o in ("estimated_bending", "X_WT")
+    }
+    estimator.GetInputPort("held_mass").FixValue(ctx, [0.035])  # a plug in the jaws
+    held = equilibrium.solve(equilibrium.static_model(ROBOT), setpoints, held_mass=0.035)
+    np.testing.assert_array_equal(estimator.GetOutputPort("X_WT").Eval(ctx).GetAsMatrix4(), held.X_WT)
+    assert held.X_WT[2, 3] < X[2, 3]
     with pytest.raises(ValueError, match="estimate = 'gravity'; allowed"):
         SliderStateEstimator(ROBOT, "gravity")
 

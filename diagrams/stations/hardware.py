@@ -1,7 +1,8 @@
 """The hardware station: the Teensy link and a real camera behind the simulated station's port names.
 
 Ports (the same as ``diagrams/stations/sim.py``'s; a test compares them): input ``robot.slider_command``
-(9 set-points [m]) and ``gripper.valve`` (1: the air valve on, the jaws close; on the set-point frame);
+(9 set-points [m]), ``gripper.valve`` (1: the air valve on, the jaws close; on the set-point frame) and
+the optional ``robot.held_mass`` (what the jaws hold [kg], for the estimate);
 outputs ``robot.slider_status`` (9 measured positions [m]), ``robot.estimated_bending``
 (6 [1/m], from the sliders by the robot's static equilibrium, ``estimate``), ``robot.X_WT`` (its tip
 pose), and
@@ -43,6 +44,7 @@ def make_hardware_station(
     builder.ExportOutput(source.GetOutputPort("slider_status"), "robot.slider_status")
     builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
     builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
+    builder.ExportInput(estimator.GetInputPort("held_mass"), "robot.held_mass")  # [kg] in the jaws
     cam = None
     if camera is not None:  # none for jogging
         cam = builder.AddNamedSystem("camera0.source", CameraSource(camera, period=camera_period))

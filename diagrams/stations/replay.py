@@ -51,6 +51,7 @@ def make_replay_station(robot: RobotParams, replay: Replay, estimate: str = "equ
     builder.ExportOutput(status.get_output_port(), "robot.slider_status")
     builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
     builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
+    builder.ExportInput(estimator.GetInputPort("held_mass"), "robot.held_mass")  # [kg] in the jaws
     for name, size in (("robot.slider_command", 9), ("gripper.valve", 1), ("camera0.enabled", 1)):
         dropped = builder.AddNamedSystem(f"{name}.dropped", PassThrough(size))
         builder.ExportInput(dropped.get_input_port(), name)

@@ -9,7 +9,8 @@ The station exports what the hardware can measure, under the hardware station's 
   (6 [1/m]) and ``robot.X_WT`` (tip pose); in kinematic mode the commanded bending and its constant-curvature
   pose, in tendon mode both from the sliders by the same ``SliderStateEstimator`` as on
   the hardware, and with a camera ``camera0.rgb_image`` and ``camera0.image_time`` (and
-  ``camera0.depth_image`` when the camera has depth), and the optional input ``camera0.enabled`` (0: no
+  ``camera0.depth_image`` when the camera has depth), the optional input ``robot.held_mass`` (tendon mode:
+  what the jaws hold [kg], for the estimate), and the optional input ``camera0.enabled`` (0: no
   image is taken, none rendered; the last is held; not on a windowed camera, which has no sampler).
   With camera noise, ``truth.camera0.rendered_rgb_image`` is the image before it (what a flight log stores,
   with the noise's seed: the noise is a function of the seed and the image time).
@@ -96,6 +97,7 @@ def add_sim_station(
         builder.Connect(reader.GetOutputPort("slider_positions"), estimator.GetInputPort("slider_status"))
         builder.ExportOutput(estimator.GetOutputPort("estimated_bending"), "robot.estimated_bending")
         builder.ExportOutput(estimator.GetOutputPort("X_WT"), "robot.X_WT")
+        builder.ExportInput(estimator.GetInputPort("held_mass"), "robot.held_mass")
     else:  # what it knows without sliders: the bending it was commanded, through constant curvature
         estimate = builder.AddNamedSystem(
             "robot.commanded_pose", ArcForwardKinematics(robot, Coordinates.BENDING)

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Gain
 
 from ckm_drake.plug_task import Phase, PlugTaskConfig
 from ckm_drake.resolved_rates import ResolvedRateConfig, Task
@@ -206,6 +207,10 @@ def build(
     builder.Connect(to_base.GetOutputPort("V_WC"), vk.GetInputPort("task_velocity"))
     saturated = vk.GetOutputPort("saturated")
     builder.Connect(sequencer.GetOutputPort("valve"), station.GetInputPort("gripper.valve"))
+    # the estimate carries the plug while the jaws are closed on it (the controller's belief, not the truth)
+    held = builder.AddNamedSystem("control.held_mass", Gain(s.socket.plug_mass, 1))
+    builder.Connect(sequencer.GetOutputPort("valve"), held.get_input_port())
+    builder.Connect(held.get_output_port(), station.GetInputPort("robot.held_mass"))
     # no image taken in the phases that use none (both stations have the input: the tip camera is sampled)
     builder.Connect(sequencer.GetOutputPort("camera_enabled"), station.GetInputPort("camera0.enabled"))
     for port in ("phase", "task_state", "valve"):
