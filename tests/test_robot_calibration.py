@@ -149,3 +149,43 @@ def test_experiments_take_a_plant_robot_in_simulation_only(run_cli, tmp_path):
     hardware = ["--hardware", "--port", "emulator", "--camera", "0"]
     status, _, err = run_cli("heart", *hardware, "--plant-robot", UNLIKE, "--out", tmp_path)
     assert status == 2 and "only in simulation" in err
+
+
+def test_a_dry_run_on_the_emulator_homes_visits_every_pose_logs_them_and_disables(tmp_path):
+    """``--port emulator`` with a video that shows no board: the tables are homed, every pose is visited and
+    logged, the fit is refused as exit 1 naming what was seen, and the robot is disabled after the last
+    set-point, with no emulator left behind."""
+    import subprocess
+    import sys
+
+    import cv2
+
+    from ckm_drake.flight_log.reader import FlightLog
+
+    video = tmp_path / "wall.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    for _ in range(40 * 30):  # 40 s: a video that ends is a lost camera
+        writer.write(np.full((480, 640, 3), 180, np.uint8))
+    writer.release()
+    scenario = tmp_path / "quick.yaml"
+    scenario.write_text("settle: 0.2\nslider_rate: 0.05\n")
+    out = tmp_path / "fitted.yaml"
+    r = subprocess.run(
+        [sys.executable, "-m", "diagrams.cli", "calibrate", "robot", "--port", "emulator",
+         "--camera", str(video), "--poses", "8", "--scenario", str(scenario), "--out", str(out)],
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert r.returncode == 1, r.stderr
+    assert "never seen" in r.stderr and "0, 0, 0, 0, 0, 0, 0, 0" in r.stderr
+    assert not out.exists()
+    log = FlightLog(out.with_suffix(".mcap"))
+    views = log.json(rs.VIEW)
+    assert [v["index"] for v in views] == list(range(8))
+    assert "X_WT_true" not in views[0]  # no truth on the hardware
+    np.testing.assert_allclose(views[-1]["sliders"], views[-1]["set_points"], atol=2e-4)  # it got there
+    teensy = (tmp_path / "teensy.log").read_text()
+    assert "HOME" in teensy
+    assert teensy.rfind("DISABLE") > teensy.rfind("SETPOINT")
+    assert (
+        "emulator_process" not in subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    )
