@@ -106,6 +106,10 @@ class TaskState:
     """The wall's normal in W (towards the robot), averaged over the frames that had one."""
     normals: int = 0
     good_frames: int = 0
+    """Of the align's ``recent_errors``, how many were within the tolerances."""
+    recent_errors: tuple = ()
+    """(time, *errors) of the align's last readings, each counted once (see ``error``): ``align_frames``
+    and a quarter more."""
     last_seen: float = -np.inf
     reason: str = ""
     error: tuple = (np.nan,) * 5
@@ -223,7 +227,9 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
     R_WC = X_WC[:3, :3]
 
     def go(phase: Phase, **changes) -> TaskState:
-        return dataclasses.replace(state, phase=phase, since=t, good_frames=0, last_seen=seen, **changes)
+        return dataclasses.replace(
+            state, phase=phase, since=t, good_frames=0, recent_errors=(), last_seen=seen, **changes
+        )
 
     if state.phase in (Phase.DONE, Phase.FAILED):
         return state, still
@@ -255,22 +261,23 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
                 return go(Phase.ALIGN, normal_W=tuple(n / np.linalg.norm(n))), still
         return state, still
     if state.phase is Phase.ALIGN:
-        if not fresh:
-            return dataclasses.replace(state, good_frames=0), still  # hold still until it is seen again
+        if not fresh:  # no new evidence either way: hold still, and the count, until it is seen again
+            return state, still
         normal = np.array(state.normal_W)
         if np.all(np.isfinite(m.normal)):  # still far enough for depth: refine the wall's normal
             normal = 0.8 * normal + 0.2 * (R_WC @ m.normal)
             normal /= np.linalg.norm(normal)
         twist, e = align_twist(config, m, R_WC, normal)
-        ok = (
-            np.hypot(e[0], e[1]) < config.align_tolerance_px
-            and abs(e[2]) < config.align_tolerance_z
-            and e[3] < config.align_tolerance_angle
-            and abs(e[4]) < config.align_tolerance_angle
+        # aligned when align_frames of the last readings (a quarter more) are within the tolerances, the
+        # newest too: a reading at the tolerance's edge that flickers out now and then restarts nothing
+        recent = state.recent_errors
+        if not recent or recent[-1][0] != m.time:  # a reading counts once, however often it is used
+            recent = (*recent, (m.time, *e))[-(config.align_frames + max(1, config.align_frames // 4)) :]
+        within = [_within(config, r[1:]) for r in recent]
+        state = dataclasses.replace(
+            state, normal_W=tuple(normal), good_frames=sum(within), recent_errors=recent, error=tuple(e)
         )
-        good = state.good_frames + 1 if ok else 0
-        state = dataclasses.replace(state, normal_W=tuple(normal), good_frames=good, error=tuple(e))
-        if good >= config.align_frames:
+        if within[-1] and sum(within) >= config.align_frames:
             return go(Phase.STROKE, X_WC0=tuple(X_WC.ravel()), line_since=t), still
         return state, twist
     axis_W = -np.array(state.normal_W)  # into the wall
@@ -310,8 +317,8 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
                 X0[:3, 3] += v_W * (pressing_since - state.line_since)
                 state = dataclasses.replace(state, X_WC0=tuple(X0.ravel()), line_since=pressing_since)
             v_W = v_W * (press / config.stroke_speed)
-            # pressed against the receptacle, the estimate (of a robot without that load) leaves the line
-            # by the push itself: pulling it back would push the blades across their slots
+            # pressed against the receptacle, a slider-based estimate leaves the line by the push itself:
+            # pulling it back would push the blades across their slots
             return state, line_twist(dataclasses.replace(config, line_gain=0.0), state, X_WC, v_W,
                                      t - state.line_since)  # fmt: skip
         return state, line_twist(config, state, X_WC, v_W, t - state.line_since)
@@ -324,6 +331,16 @@ def step(config: PlugTaskConfig, state: TaskState, t: float, m: TargetMeasuremen
     if elapsed >= config.retreat / speed:
         return go(Phase.DONE), still
     return state, line_twist(config, state, X_WC, -speed * axis_W, t - state.line_since)
+
+
+def _within(config: PlugTaskConfig, e) -> bool:
+    """Whether align errors ``e`` ([du px, dv px, dZ m, axis rad, roll rad]) are within the tolerances."""
+    return bool(
+        np.hypot(e[0], e[1]) < config.align_tolerance_px
+        and abs(e[2]) < config.align_tolerance_z
+        and e[3] < config.align_tolerance_angle
+        and abs(e[4]) < config.align_tolerance_angle
+    )
 
 
 def line_twist(config: PlugTaskConfig, state: TaskState, X_WC, velocity_W, elapsed: float):

@@ -576,7 +576,9 @@ def test_the_align_ends_on_exactly_its_align_frames_th_good_frame(task):
 
 
 @pytest.mark.parametrize("age", [0.2, 1.0])
-def test_a_stale_measurement_is_not_a_good_frame_and_restarts_the_count(age):
+def test_a_stale_measurement_holds_still_and_keeps_the_count(age):
+    """A measurement older than frame_age is no evidence either way: the camera holds still, and the next
+    fresh good frame ends the align."""
     c, state, X_WC, X_WR = _aligned_stream("plugin")
     t = 0.1
     for _ in range(c.align_frames - 1):
@@ -585,8 +587,39 @@ def test_a_stale_measurement_is_not_a_good_frame_and_restarts_the_count(age):
     assert state.good_frames == c.align_frames - 1
     stale = measure(X_WC, X_WR, t - age)  # on target, but older than frame_age (0.1 s)
     state, twist = step(c, state, t, stale, X_WC.GetAsMatrix4())
-    assert state.phase is Phase.ALIGN and state.good_frames == 0 and not np.any(twist)
-    for k in range(c.align_frames):
+    assert state.phase is Phase.ALIGN and state.good_frames == c.align_frames - 1 and not np.any(twist)
+    state, _ = step(c, state, t + 1 / 30, measure(X_WC, X_WR, t + 1 / 30), X_WC.GetAsMatrix4())
+    assert state.phase is Phase.STROKE
+
+
+def _rolled_stream(c, state, X_WC, X_WR, rolls_deg, every=1):
+    """Steps through measurements whose roll is off by ``rolls_deg``, each used on ``every`` steps (a
+    detector's rhythm: the same reading, still fresh); returns the phase after each new reading."""
+    phases, t = [], 0.1
+    for roll in rolls_deg:
+        m = measure(X_WC, X_WR, t)
+        m = dataclasses.replace(m, roll=m.roll + np.radians(roll))
+        state, _ = step(c, state, t, m, X_WC.GetAsMatrix4())
+        phases.append(state.phase)
+        for _ in range(every - 1):
+            t += 1 / 30
+            state, _ = step(c, state, t, m, X_WC.GetAsMatrix4())  # the same measurement again: not fresh
         t += 1 / 30
-        state, _ = step(c, state, t, measure(X_WC, X_WR, t), X_WC.GetAsMatrix4())
-        assert (state.phase is Phase.STROKE) == (k == c.align_frames - 1)
+    return phases
+
+
+def test_the_align_converges_on_a_noisy_rhythmic_stream_at_the_tolerance_edge():
+    """Roll 0.9 degrees (tolerance 1) with every fifth reading at 1.3 (quantized, or a frame from the other
+    half of the detector's rhythm), each reading used on three steps: align_frames good readings in a row
+    never come, yet the align has converged, and ends once align_frames of the last readings say so."""
+    c, state, X_WC, X_WR = _aligned_stream("plugin")
+    rolls = [1.3 if k % 5 == 4 else 0.9 for k in range(60)]
+    phases = _rolled_stream(c, state, X_WC, X_WR, rolls, every=3)
+    assert Phase.STROKE in phases
+    assert phases.index(Phase.STROKE) == c.align_frames  # one reading more than a clean stream
+
+
+def test_the_align_does_not_end_where_most_readings_are_outside_the_tolerance():
+    c, state, X_WC, X_WR = _aligned_stream("plugin")
+    rolls = [0.9 if k % 3 == 0 else 1.15 for k in range(120)]  # a third within
+    assert Phase.STROKE not in _rolled_stream(c, state, X_WC, X_WR, rolls)

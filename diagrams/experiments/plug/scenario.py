@@ -86,7 +86,8 @@ class PlugScenario:
     align_tolerance_px: float = param(1.5, unit="px", range=(0.1, 50.0))
     """Aligned when the tracking point is this close to its goal [px] (and the depth within 2 mm)..."""
     align_frames: int = param(8, unit="frames", range=(1, 300))
-    """... in this many frames in a row."""
+    """... in this many of its last readings and a quarter more, the newest among them (a reading that
+    flickers out of a tolerance now and then restarts nothing)."""
     gain: float = param(1.5, unit="1/s", range=(0.001, 10.0))
     """IBVS gain lambda [1/s]."""
     angular_gain: float = param(1.5, unit="1/s", range=(0.0, 10.0))
