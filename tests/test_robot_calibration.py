@@ -105,12 +105,15 @@ def test_calibrate_robot_simulated_recovers_an_unlike_robot_and_refits_from_its_
     assert fitted.physical.spring_rate == pytest.approx(p["spring_rate"]["fitted"])
     # the same fit from the session's log, without the robot
     log = out.with_suffix(".mcap")
-    status, _, err = run_cli("calibrate", "robot", "--log", log, "--out", tmp_path / "again.yaml",
+    status, _, err = run_cli("calibrate", "robot", "--log", log, "--out", out,
                              "--json", tmp_path / "again.json")  # fmt: skip
     assert status == 0, err
+    (earlier,) = tmp_path.glob("earlier-*")  # the first fit moved aside, not overwritten; the log stays
+    assert (earlier / "fitted.yaml").is_file() and log.is_file()
     again = json.loads((tmp_path / "again.json").read_text())
     assert again["parameters"]["spring_rate"]["fitted"] == pytest.approx(p["spring_rate"]["fitted"], rel=1e-9)
     assert again["tip_error_mm"] == report["tip_error_mm"]
+    assert out.read_text().startswith(f"# ckm calibrate robot: fitted from the log {log}")
 
 
 @pytest.mark.parametrize(

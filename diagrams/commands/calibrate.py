@@ -203,6 +203,7 @@ def run_robot(args) -> None:
     else:
         writable_file("--out", str(log_path))
         set_points = rs.plan(scenario, args.seed)
+        _keep_earlier(out, [out.name, log_path.name])
         records = _session(args, scenario, set_points, log_path)
         source = f"{len(records)} poses"
     views, seen = rs.views_of(records, scenario)
@@ -213,6 +214,8 @@ def run_robot(args) -> None:
         )
     report = rs.calibrate(scenario, views)
     fitted = report.pop("robot")
+    if args.log is not None:
+        _keep_earlier(out, [out.name])
     out.write_text(
         f"# ckm calibrate robot: fitted from {source} ({report['views']['fitted']} views, "
         f"{report['views']['held_out']} held out)\n" + yaml_dump_typed(fitted)
@@ -238,6 +241,15 @@ def run_robot(args) -> None:
         f"wrote {out}" + (f" and the session's log {log_path}" if log_path else "")
     )
     emit(args, payload, text)
+
+
+def _keep_earlier(out: Path, names: list[str]) -> None:
+    """An earlier session's fitted YAML and log, moved aside before this one writes its own."""
+    from diagrams.outputs import set_aside
+
+    aside = set_aside(out.parent, names)
+    if aside is not None:
+        print(f"ckm calibrate robot: moved the earlier {', '.join(names)} to {aside}", file=sys.stderr)
 
 
 def _session(args, scenario, set_points, log_path: Path) -> list[dict]:
