@@ -192,3 +192,12 @@ def test_a_dry_run_on_the_emulator_homes_visits_every_pose_logs_them_and_disable
     assert (
         "emulator_process" not in subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     )
+
+
+def test_ckm_config_calibrate_robot_reads_back_as_the_default_session():
+    from diagrams.commands.config import default_yaml
+    from diagrams.scenario_yaml import load_typed
+
+    text = default_yaml("calibrate-robot")
+    assert "# Allowed: 8 to 500." in text  # the poses' range, beside the field
+    assert load_typed(rs.RobotCalibrationScenario, text=text) == rs.RobotCalibrationScenario()

@@ -1,5 +1,5 @@
-"""``ckm config robot|heart|plug|velocity``: the complete default YAML, every field with its help, unit and
-allowed range as comments; a user starts their own file from it."""
+"""``ckm config robot|calibrate-robot|heart|plug|velocity``: the complete default YAML, every field with its
+help, unit and allowed range as comments; a user starts their own file from it."""
 
 import dataclasses
 
@@ -57,6 +57,11 @@ def default_yaml(name: str) -> str:
 
         obj = RobotParams()
         title = "robot parameters (--robot FILE)"
+    elif name == "calibrate-robot":
+        from diagrams.calibration.robot_session import RobotCalibrationScenario
+
+        obj = RobotCalibrationScenario()
+        title = "the robot calibration session (--scenario FILE; `ckm calibrate robot`)"
     else:
         exp = registry.get(name)
         obj = exp.scenario_type()()
@@ -72,5 +77,5 @@ def run(args) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("config", help=HELP, description=HELP)
-    p.add_argument("what", choices=["robot", *registry.names()])
+    p.add_argument("what", choices=["robot", "calibrate-robot", *registry.names()])
     p.set_defaults(func=run)
