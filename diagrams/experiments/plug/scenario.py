@@ -39,12 +39,6 @@ def _camera() -> SimCameraConfig:
     )
 
 
-def _station() -> StationConfig:
-    # The press into the receptacle was tuned on the constant-curvature estimate's pace; with the
-    # gravity-aware one the plug-in stroke of seed 3 stopped 6 mm in (a jam): kept until it is re-tuned.
-    return StationConfig(estimate="constant_curvature")
-
-
 def _robot() -> RobotParams:
     robot = RobotParams()
     robot.tools.camera.rpy_deg = [0.0, -10.0, 0.0]  # toed in 10 degrees: the jaws' target stays in view
@@ -56,7 +50,7 @@ def _robot() -> RobotParams:
 class PlugScenario:
     """Every setting of an unplug / plug-in trial (load from YAML with :func:`load_scenario`)."""
 
-    station: StationConfig = dataclasses.field(default_factory=_station)
+    station: StationConfig = dataclasses.field(default_factory=StationConfig)
     robot: RobotParams = dataclasses.field(default_factory=_robot)
     plant: PlantParams = dataclasses.field(default_factory=PlantParams)
     camera: SimCameraConfig = dataclasses.field(default_factory=_camera)
