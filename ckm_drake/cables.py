@@ -67,3 +67,9 @@ def slider_displacements(params: RobotParams, cable_lengths):
     """Slider displacements s = l0 - l_C [m] (positive pulls the cable in)."""
     l0 = np.repeat(np.asarray(params.lengths, float), 3)
     return l0 - np.asarray(cable_lengths, float)
+
+
+def slider_setpoints(params: RobotParams, local):
+    """The sliders' set-points [m] (..., 3 * modules) that hold per-module (theta_x, theta_y, l): home plus
+    the displacement of each cable's length."""
+    return params.sliders.home + slider_displacements(params, robot_cable_lengths(params, local))

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from ckm_drake import equilibrium
-from ckm_drake.cables import robot_cable_lengths, slider_displacements
+from ckm_drake.cables import slider_setpoints
 from ckm_drake.kinematics import Coordinates, forward_kinematics, to_local
 from ckm_drake.limits import Limits
 from ckm_drake.params import RobotParams
@@ -101,12 +101,11 @@ def _inverse(X: np.ndarray) -> np.ndarray:
 
 def with_parameters(robot: RobotParams, x) -> RobotParams:
     """``robot`` with the physical entries of ``x`` (the first ``len(PHYSICAL)``)."""
-    fitted = dataclasses.replace(
+    return dataclasses.replace(
         robot,
         physical=dataclasses.replace(robot.physical, spring_rate=float(x[0]), payload_mass=float(x[1])),
         sliders=dataclasses.replace(robot.sliders, home_offsets=[float(v) for v in x[2:11]]),
     )
-    return fitted
 
 
 class Model:
@@ -291,12 +290,6 @@ def tip_errors(fit_: Fit, views: list[BoardView], camera: Camera) -> np.ndarray:
     return np.array(errors)
 
 
-def pose_sliders(robot: RobotParams, u) -> np.ndarray:
-    """The slider set-points [m] of bending coordinates ``u`` (the cable mapper's, without its limits)."""
-    local = to_local(robot, u, Coordinates.BENDING)
-    return robot.sliders.home + slider_displacements(robot, robot_cable_lengths(robot, local))
-
-
 def seen_fraction(camera: Camera, size, X_CB: np.ndarray, points: np.ndarray, *, margin: float = 25.0,
                   max_tilt_deg: float = 50.0) -> float:  # fmt: skip
     """The fraction of the board's ``points`` ((N, 3) on it) in view, ``margin`` [px] inside the image and
@@ -328,7 +321,7 @@ def choose_poses(robot: RobotParams, camera: Camera, size, X_TC, X_WB, points, c
     u = np.stack([r * np.cos(angle), r * np.sin(angle)], axis=-1).reshape(candidates, -1)
     limits = Limits(robot, Coordinates.BENDING)
     local = to_local(robot, u, Coordinates.BENDING)
-    sliders = robot.sliders.home + slider_displacements(robot, robot_cable_lengths(robot, local))
+    sliders = slider_setpoints(robot, local)
     release = rng.uniform(0.0, max_release, (candidates, robot.num_modules)) * (
         rng.uniform(size=(candidates, 1)) < 0.5
     )

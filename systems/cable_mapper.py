@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ckm_drake.cables import robot_cable_lengths, slider_displacements
+from ckm_drake.cables import robot_cable_lengths, slider_setpoints
 from ckm_drake.kinematics import Coordinates, to_local
 from ckm_drake.params import RobotParams, SliderParams, require_positive
 
@@ -51,8 +51,7 @@ class CableMapper(LeafSystem):
         self.DeclareStateOutputPort("clamped", self._clamped)
 
     def ideal_setpoints(self, arc_parameters) -> np.ndarray:
-        lengths = robot_cable_lengths(self._robot, to_local(self._robot, arc_parameters, Coordinates.ARC))
-        return self._home + slider_displacements(self._robot, lengths)
+        return slider_setpoints(self._robot, to_local(self._robot, arc_parameters, Coordinates.ARC))
 
     def _update(self, context, state) -> None:
         target = self.ideal_setpoints(self._arc.Eval(context))

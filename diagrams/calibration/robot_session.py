@@ -22,7 +22,7 @@ from ckm_drake import flight_log
 from ckm_drake import robot_calibration as rc
 from ckm_drake.camera_calibration import Board
 from ckm_drake.declared import check, param
-from ckm_drake.params import RobotParams
+from ckm_drake.params import RobotParams, ToolMount
 from ckm_drake.plant import PlantParams
 from diagrams import runner
 from diagrams.calibration.board_views import board_geometry, board_properties
@@ -353,18 +353,16 @@ def calibrate(s: RobotCalibrationScenario, views: list[rc.BoardView]) -> dict:
         std = full.std[k : k + 6]
         parameters[name] = {"initial": X0.tolist(), "fitted": X.tolist(), "std_xyz_m": std[:3].tolist(),
                             "std_rot_rad": std[3:].tolist()}  # fmt: skip
-    X_TC_fit = full.X_TC
 
     def summary(e):
         return {"rms": float(np.sqrt(np.mean(e**2)) * 1000), "max": float(e.max() * 1000)}
 
-    fitted = dataclasses.replace(full.robot, tools=dataclasses.replace(full.robot.tools))
-    mount = X_TC_fit @ np.linalg.inv(s.camera.X_PC().GetAsMatrix4())
-    fitted.tools.camera = dataclasses.replace(
-        fitted.tools.camera,
+    mount = full.X_TC @ np.linalg.inv(s.camera.X_PC().GetAsMatrix4())  # the tool mount, less the config's
+    camera_mount = ToolMount(
         xyz=mount[:3, 3].tolist(),
         rpy_deg=np.degrees(RollPitchYaw(RotationMatrix(mount[:3, :3])).vector()).tolist(),
     )
+    fitted = dataclasses.replace(full.robot, tools=dataclasses.replace(full.robot.tools, camera=camera_mount))
     return {
         "parameters": parameters,
         "tip_error_mm": {
