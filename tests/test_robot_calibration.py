@@ -185,6 +185,10 @@ def test_a_dry_run_on_the_emulator_homes_visits_every_pose_logs_them_and_disable
     views = log.json(rs.VIEW)
     assert [v["index"] for v in views] == list(range(8))
     assert "X_WT_true" not in views[0]  # no truth on the hardware
+    from diagrams.scenario_yaml import load_typed
+
+    _, logged = rs.records_from_log(out.with_suffix(".mcap"))  # a refit takes the session's own scenario
+    assert load_typed(rs.RobotCalibrationScenario, text=logged).settle == 0.2
     np.testing.assert_allclose(views[-1]["sliders"], views[-1]["set_points"], atol=2e-4)  # it got there
     teensy = (tmp_path / "teensy.log").read_text()
     assert "HOME" in teensy

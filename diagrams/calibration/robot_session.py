@@ -280,8 +280,8 @@ def _moved(before, after) -> float | None:
     return float(max(moves)) if moves else None
 
 
-def records_from_log(path: str | Path) -> tuple[list[dict], dict]:
-    """A session log's view records (with their images) and its ``run`` record."""
+def records_from_log(path: str | Path) -> tuple[list[dict], str]:
+    """A session log's view records (with their images) and its session's scenario (YAML)."""
     log = flight_log.reader.FlightLog(path)
     log.require([VIEW], "a robot calibration's refit")
     if log.run.get("experiment") != "calibrate_robot":
@@ -294,7 +294,7 @@ def records_from_log(path: str | Path) -> tuple[list[dict], dict]:
         message = images.get(round(record["t"] * 1e9))  # none: the camera had no frame yet
         rgb = np.zeros((0, 0, 3), np.uint8) if message is None else flight_log.reader.decode_image(message)
         records.append({**record, "rgb": rgb})
-    return records, log.run
+    return records, log.attachments.get("scenario.yaml", b"").decode()
 
 
 def views_of(records: list[dict], s: RobotCalibrationScenario) -> tuple[list[rc.BoardView], list[dict]]:

@@ -166,10 +166,16 @@ def run_robot(args) -> None:
     sources = [bool(args.simulate), args.port is not None, args.log is not None]
     if sum(sources) != 1:
         raise ValueError("--simulate, --port PATH|emulator or --log FILE: exactly one of them")
+    logged = ""
+    if args.log is not None:  # the session's own board, camera and model, unless --scenario says otherwise
+        try:
+            records, logged = rs.records_from_log(existing_file("--log", args.log))
+        except LogError as e:
+            raise ValueError(f"--log {args.log}: {e}") from None
     if args.scenario is not None:
         scenario = load_typed(rs.RobotCalibrationScenario, existing_file("--scenario", args.scenario))
     else:
-        scenario = rs.RobotCalibrationScenario()
+        scenario = load_typed(rs.RobotCalibrationScenario, text=logged or None)
     model = robot_params(args)
     if model is not None:
         scenario.robot = model
@@ -194,10 +200,6 @@ def run_robot(args) -> None:
     json_path = json_file(args)
     log_path = out.with_suffix(".mcap")
     if args.log is not None:
-        try:
-            records, run = rs.records_from_log(existing_file("--log", args.log))
-        except LogError as e:
-            raise ValueError(f"--log {args.log}: {e}") from None
         source = f"the log {args.log}"
         log_path = None
     else:
